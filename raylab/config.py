@@ -1,0 +1,577 @@
+"""Scene configs: TOML in, validated dataclasses out. The only module that knows TOML.
+
+Every problem is a :class:`~raylab.errors.ConfigError` naming the file, the key path
+(``objects[2].material.shininess``) and the bad value; unknown keys are errors (they are
+usually typos). Units are converted once, here: configs say degrees, code holds matrices.
+
+A scene file has the top-level keys ``name``, ``description``, ``background``, and the tables
+``camera``, ``render``, ``light_model``, ``[[lights]]`` and ``[[objects]]``; see
+``configs/default.toml`` and the README for every key with its default.
+"""
+
+from __future__ import annotations
+
+import inspect
+import math
+import os
+import tomllib
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+import numpy as np
+
+from raylab.errors import ConfigError
+from raylab.scene.camera import Camera
+
+__all__ = [
+    "ATTENUATION_CHOICES",
+    "LightModel",
+    "Light",
+    "RenderOptions",
+    "Scene",
+    "SceneObject",
+    "SHADING_MODES",
+    "SPECULAR_CHOICES",
+    "SPOT_CHOICES",
+    "TRANSMISSION_MODES",
+    "load_scene",
+    "read_toml",
+    "scene_from_dict",
+]
+
+SHADING_MODES = ("flat", "gouraud", "phong", "exact")
+TRANSMISSION_MODES = ("blend", "snell", "fresnel")
+SPECULAR_CHOICES = ("blinn-phong", "phong")
+ATTENUATION_CHOICES = ("opengl", "none", "inverse-square", "clamped-polynomial")
+SPOT_CHOICES = ("opengl", "cone")
+BACKEND_CHOICES = ("auto", "packets", "embreex")
+PRECISION_CHOICES = ("float32", "float64")
+FRESNEL_CHOICES = ("exact", "schlick")
+
+#: Bytes per sample the renderer may hold at once for a full frame (image + accumulators).
+BYTES_PER_PIXEL = 3 * 4 + 3 * 8
+
+
+# ---------------------------------------------------------------------------------------
+# Dataclasses the rest of raylab speaks
+# ---------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class RenderOptions:
+    """How to render: threads, backend, effects switches and precision."""
+
+    threads: int = 0  # 0 = every core
+    backend: str = "auto"
+    shadows: bool = True
+    transmission: str = "blend"
+    max_depth: int = 8
+    medium_ior: float = 1.0
+    fresnel: str = "exact"
+    precision: str = "float32"
+    seed: int = 0
+    band_rows: int = 64
+
+
+@dataclass(frozen=True)
+class LightModel:
+    """``glLightModel`` parameters, plus the model variants used by default."""
+
+    ambient: tuple = (0.2, 0.2, 0.2, 1.0)
+    local_viewer: bool = False
+    two_side: bool = False
+    specular: str = "blinn-phong"
+    attenuation: str = "opengl"
+    spot: str = "opengl"
+
+
+@dataclass(frozen=True)
+class Light:
+    """A light: its GL parameters (in the frame of ``attach``) and where it is attached.
+
+    ``attach`` is ``"world"``, ``"camera"`` (GL eye space: the light moves with the viewer) or
+    ``"object:NAME"`` (object space of that object: the light moves with its transform).
+    """
+
+    name: str
+    gl: object  # raylab.shading.opengl.GLLight
+    attach: str = "world"
+    shadows: bool = True
+    enabled: bool = True
+
+
+@dataclass(frozen=True)
+class SceneObject:
+    """A mesh in the scene with its transform, materials and shading mode."""
+
+    name: str
+    shape: object  # raylab.scene.geometry.Shape
+    world_from_object: np.ndarray
+    material: object  # raylab.scene.materials.Material
+    back_material: object
+    shading: str = "phong"
+    specular: str | None = None  # None: the light model's choice
+    attenuation: str | None = None
+    spot: str | None = None
+
+
+@dataclass(frozen=True)
+class Scene:
+    """A validated scene."""
+
+    source: str
+    camera: Camera
+    objects: tuple
+    lights: tuple
+    light_model: LightModel = field(default_factory=LightModel)
+    background: tuple = (0.0, 0.0, 0.0)
+    render: RenderOptions = field(default_factory=RenderOptions)
+    name: str = ""
+
+    def with_render(self, **changes) -> "Scene":
+        """A copy with some render options changed."""
+        return replace(self, render=replace(self.render, **changes))
+
+
+# ---------------------------------------------------------------------------------------
+# Reading values with key paths
+# ---------------------------------------------------------------------------------------
+_MISSING = object()
+
+
+def _is_number(x) -> bool:
+    return isinstance(x, (int, float)) and not isinstance(x, bool)
+
+
+class _Table:
+    """A TOML table being read: every key read is checked; leftovers are unknown keys."""
+
+    def __init__(self, data, path: str, source: str):
+        self.source = source
+        self.path = path
+        if not isinstance(data, dict):
+            raise ConfigError(source, path or "(document)", data, "expected a table")
+        self.data = data
+        self.seen: set[str] = set()
+
+    def key(self, name: str) -> str:
+        return f"{self.path}.{name}" if self.path else name
+
+    def error(self, name: str, value, reason: str) -> ConfigError:
+        return ConfigError(self.source, self.key(name), value, reason)
+
+    def has(self, name: str) -> bool:
+        return name in self.data
+
+    def raw(self, name: str, default=_MISSING):
+        self.seen.add(name)
+        if name in self.data:
+            return self.data[name]
+        if default is _MISSING:
+            raise ConfigError(self.source, self.key(name), None, "required key is missing")
+        return default
+
+    def number(self, name, default=_MISSING, *, lo=None, hi=None, lo_open=False, hi_open=False, integer=False):
+        value = self.raw(name, default)
+        if value is default and default is not _MISSING and not self.has(name):
+            return value
+        return _check_number(self, name, value, lo, hi, lo_open, hi_open, integer)
+
+    def boolean(self, name, default=_MISSING) -> bool:
+        value = self.raw(name, default)
+        if not isinstance(value, bool):
+            raise self.error(name, value, "expected true or false")
+        return value
+
+    def choice(self, name, choices, default=_MISSING) -> str:
+        value = self.raw(name, default)
+        if not isinstance(value, str) or value not in choices:
+            raise self.error(name, value, f"expected one of {', '.join(map(repr, choices))}")
+        return value
+
+    def string(self, name, default=_MISSING) -> str:
+        value = self.raw(name, default)
+        if not isinstance(value, str):
+            raise self.error(name, value, "expected a string")
+        return value
+
+    def vector(self, name, default=_MISSING, *, sizes=(3,), lo=None, nonzero=False):
+        value = self.raw(name, default)
+        if value is default and not self.has(name):
+            return tuple(value)
+        if not isinstance(value, list) or len(value) not in sizes or not all(_is_number(x) for x in value):
+            want = " or ".join(str(s) for s in sizes)
+            raise self.error(name, value, f"expected an array of {want} numbers")
+        if not all(math.isfinite(x) for x in value):
+            raise self.error(name, value, "numbers must be finite")
+        if lo is not None and any(x < lo for x in value):
+            raise self.error(name, value, f"components must be >= {lo}")
+        if nonzero and all(x == 0 for x in value):
+            raise self.error(name, value, "must not be the zero vector")
+        return tuple(float(x) for x in value)
+
+    def color(self, name, default=_MISSING) -> tuple:
+        """An RGB or RGBA linear colour, components >= 0; returned as RGBA (alpha default 1)."""
+        value = self.vector(name, default, sizes=(3, 4), lo=0.0)
+        return tuple(value) + (1.0,) if len(value) == 3 else tuple(value)
+
+    def sub(self, name) -> "_Table":
+        return _Table(self.raw(name, {}), self.key(name), self.source)
+
+    def array_of_tables(self, name) -> list["_Table"]:
+        value = self.raw(name, [])
+        if not isinstance(value, list):
+            raise self.error(name, value, "expected an array of tables ([[%s]])" % name)
+        return [_Table(item, f"{self.key(name)}[{i}]", self.source) for i, item in enumerate(value)]
+
+    def done(self) -> None:
+        for name in self.data:
+            if name not in self.seen:
+                raise self.error(name, self.data[name], "unknown key")
+
+
+def _check_number(table, name, value, lo, hi, lo_open, hi_open, integer):
+    if integer:
+        if not isinstance(value, int) or isinstance(value, bool):
+            raise table.error(name, value, "expected an integer")
+    elif not _is_number(value):
+        raise table.error(name, value, "expected a number")
+    if not math.isfinite(value):
+        raise table.error(name, value, "must be finite")
+    if lo is not None and (value < lo or (lo_open and value == lo)):
+        raise table.error(name, value, f"must be {'>' if lo_open else '>='} {lo}")
+    if hi is not None and (value > hi or (hi_open and value == hi)):
+        raise table.error(name, value, f"must be {'<' if hi_open else '<='} {hi}")
+    return int(value) if integer else float(value)
+
+
+# ---------------------------------------------------------------------------------------
+# Files
+# ---------------------------------------------------------------------------------------
+def read_toml(path) -> dict:
+    """Parse a TOML file; a missing, unreadable or malformed file is a ConfigError."""
+    path = Path(path)
+    try:
+        text = path.read_bytes().decode("utf-8")
+    except IsADirectoryError:
+        raise ConfigError(str(path), "", str(path), "is a directory, not a TOML file") from None
+    except FileNotFoundError:
+        raise ConfigError(str(path), "", str(path), "no such file") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ConfigError(str(path), "", str(path), f"cannot read: {exc}") from None
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(str(path), "", None, f"malformed TOML: {exc}") from None
+
+
+def load_scene(path) -> Scene:
+    """Read and validate a scene file."""
+    path = Path(path)
+    return scene_from_dict(read_toml(path), source=str(path), base_dir=path.parent)
+
+
+# ---------------------------------------------------------------------------------------
+# Scene
+# ---------------------------------------------------------------------------------------
+def scene_from_dict(data: dict, *, source: str = "<scene>", base_dir=".") -> Scene:
+    """Validate a scene document (as parsed from TOML) and build the :class:`Scene`.
+
+    Mesh paths are resolved against ``base_dir``. Raises :class:`ConfigError`.
+    """
+    doc = _Table(data, "", source)
+    name = doc.string("name", "")
+    doc.string("description", "")
+    background = doc.color("background", (0.0, 0.0, 0.0))[:3]
+    camera = _camera(doc.sub("camera"))
+    render = _render_options(doc.sub("render"))
+    light_model = _light_model(doc.sub("light_model"))
+    objects = tuple(
+        _object(t, i, Path(base_dir)) for i, t in enumerate(doc.array_of_tables("objects"))
+    )
+    names = [o.name for o in objects]
+    for i, o in enumerate(objects):
+        if names.index(o.name) != i:
+            raise ConfigError(source, f"objects[{i}].name", o.name, "duplicate object name")
+    lights = tuple(_light(t, i, set(names)) for i, t in enumerate(doc.array_of_tables("lights")))
+    doc.done()
+    return Scene(
+        source=source,
+        camera=camera,
+        objects=objects,
+        lights=lights,
+        light_model=light_model,
+        background=background,
+        render=render,
+        name=name,
+    )
+
+
+def _memory_limit() -> int:
+    try:
+        return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (ValueError, OSError, AttributeError):  # pragma: no cover - non-POSIX
+        return 8 << 30
+
+
+def _camera(t: _Table) -> Camera:
+    default = Camera()
+    position = t.vector("position", default.position)
+    look_at = t.vector("look_at", default.look_at)
+    up = t.vector("up", default.up, nonzero=True)
+    fov = t.number("fov_deg", default.fov_deg, lo=0.0, hi=180.0, lo_open=True, hi_open=True)
+    width = t.number("width", default.width, lo=1, integer=True)
+    height = t.number("height", default.height, lo=1, integer=True)
+    spp = t.number("spp", default.spp, lo=1, hi=4096, integer=True)
+    t.done()
+    if math.isqrt(spp) ** 2 != spp:
+        raise t.error("spp", spp, "samples per pixel must be a perfect square (1, 4, 16, 64, ...)")
+    forward = np.subtract(look_at, position)
+    if not np.any(forward):
+        raise t.error("look_at", list(look_at), "must differ from camera.position")
+    if np.linalg.norm(np.cross(forward, up)) <= 1e-9 * np.linalg.norm(forward) * np.linalg.norm(up):
+        raise t.error("up", list(up), "must not be parallel to the view direction")
+    need = width * height * BYTES_PER_PIXEL
+    limit = _memory_limit() // 2
+    if need > limit:
+        raise t.error(
+            "width",
+            width,
+            f"a {width}x{height} frame needs {need / 2**30:.1f} GiB of buffers, more than the "
+            f"{limit / 2**30:.1f} GiB allowed (half of this machine's memory)",
+        )
+    return Camera(position, look_at, up, fov, width, height, spp)
+
+
+def _render_options(t: _Table) -> RenderOptions:
+    d = RenderOptions()
+    options = RenderOptions(
+        threads=t.number("threads", d.threads, lo=0, hi=1024, integer=True),
+        backend=t.choice("backend", BACKEND_CHOICES, d.backend),
+        shadows=t.boolean("shadows", d.shadows),
+        transmission=t.choice("transmission", TRANSMISSION_MODES, d.transmission),
+        max_depth=t.number("max_depth", d.max_depth, lo=0, hi=64, integer=True),
+        medium_ior=t.number("medium_ior", d.medium_ior, lo=0.0, lo_open=True, hi=100.0),
+        fresnel=t.choice("fresnel", FRESNEL_CHOICES, d.fresnel),
+        precision=t.choice("precision", PRECISION_CHOICES, d.precision),
+        seed=t.number("seed", d.seed, lo=0, integer=True),
+        band_rows=t.number("band_rows", d.band_rows, lo=4, hi=1 << 16, integer=True),
+    )
+    t.done()
+    return options
+
+
+def _light_model(t: _Table) -> LightModel:
+    d = LightModel()
+    model = LightModel(
+        ambient=t.color("ambient", d.ambient),
+        local_viewer=t.boolean("local_viewer", d.local_viewer),
+        two_side=t.boolean("two_side", d.two_side),
+        specular=t.choice("specular", SPECULAR_CHOICES, d.specular),
+        attenuation=t.choice("attenuation", ATTENUATION_CHOICES, d.attenuation),
+        spot=t.choice("spot", SPOT_CHOICES, d.spot),
+    )
+    t.done()
+    return model
+
+
+def _light(t: _Table, index: int, object_names: set[str]) -> Light:
+    from raylab.shading.opengl import GLLight
+
+    d = GLLight()
+    name = t.string("name", f"light{index}")
+    position = t.vector("position", d.position, sizes=(3, 4))
+    if len(position) == 3:
+        position = position + (1.0,)
+    cutoff = t.number("spot_cutoff_deg", d.spot_cutoff_deg)
+    if not (0.0 <= cutoff <= 90.0 or cutoff == 180.0):
+        raise t.error("spot_cutoff_deg", cutoff, "must lie in [0, 90] or be 180 (not a spot), as in OpenGL")
+    gl = GLLight(
+        ambient=t.color("ambient", d.ambient),
+        diffuse=t.color("diffuse", d.diffuse),
+        specular=t.color("specular", d.specular),
+        position=position,
+        spot_direction=t.vector("spot_direction", d.spot_direction, nonzero=True),
+        spot_exponent=t.number("spot_exponent", d.spot_exponent, lo=0.0, hi=128.0),
+        spot_cutoff_deg=cutoff,
+        constant_attenuation=t.number("constant_attenuation", d.constant_attenuation, lo=0.0),
+        linear_attenuation=t.number("linear_attenuation", d.linear_attenuation, lo=0.0),
+        quadratic_attenuation=t.number("quadratic_attenuation", d.quadratic_attenuation, lo=0.0),
+    )
+    if gl.constant_attenuation == gl.linear_attenuation == gl.quadratic_attenuation == 0.0:
+        raise t.error("constant_attenuation", 0.0, "the three attenuation coefficients cannot all be 0")
+    attach = t.string("attach", "world")
+    if attach not in ("world", "camera"):
+        target = attach.removeprefix("object:")
+        if not attach.startswith("object:") or target not in object_names:
+            raise t.error(
+                "attach", attach, "expected 'world', 'camera' or 'object:NAME' with NAME an object's name"
+            )
+    light = Light(
+        name=name,
+        gl=gl,
+        attach=attach,
+        shadows=t.boolean("shadows", True),
+        enabled=t.boolean("enabled", True),
+    )
+    t.done()
+    return light
+
+
+# -- objects ------------------------------------------------------------------------------
+_MATERIAL_COLOURS = ("emission", "ambient", "diffuse", "specular")
+
+
+def _material(t_parent: _Table, name: str, fallback=None):
+    from raylab.scene.materials import Material, get_preset
+
+    value = t_parent.raw(name, _MISSING if fallback is None else None)
+    if value is None:
+        return fallback
+    key = t_parent.key(name)
+    if isinstance(value, str):
+        try:
+            return get_preset(value)
+        except KeyError:
+            raise ConfigError(t_parent.source, key, value, "unknown material preset (see `raylab materials`)") from None
+    t = _Table(value, key, t_parent.source)
+    base = Material()
+    if t.has("preset"):
+        preset = t.string("preset")
+        try:
+            base = get_preset(preset)
+        except KeyError:
+            raise t.error("preset", preset, "unknown material preset (see `raylab materials`)") from None
+    changes = {}
+    if t.has("ambient_and_diffuse"):
+        both = t.color("ambient_and_diffuse")[:3]
+        changes["ambient"] = changes["diffuse"] = both
+    for colour in _MATERIAL_COLOURS:
+        if t.has(colour):
+            changes[colour] = t.color(colour)[:3]
+    if t.has("shininess"):
+        changes["shininess"] = t.number("shininess", lo=0.0)
+    if t.has("transparency"):
+        changes["transparency"] = t.number("transparency", lo=0.0, hi=1.0)
+    if t.has("ior"):
+        ior = t.raw("ior")
+        if isinstance(ior, list):
+            changes["ior"] = t.vector("ior", sizes=(3,))
+            if min(changes["ior"]) <= 0:
+                raise t.error("ior", ior, "indices of refraction must be > 0")
+        else:
+            changes["ior"] = t.number("ior", lo=0.0, lo_open=True, hi=100.0)
+    t.done()
+    return replace(base, **changes)
+
+
+def _rotation_deg(angles) -> np.ndarray:
+    """R = Rz · Ry · Rx (rotate about x first, then y, then z; degrees, right-handed)."""
+    ax, ay, az = np.radians(angles)
+    cx, sx, cy, sy, cz, sz = np.cos(ax), np.sin(ax), np.cos(ay), np.sin(ay), np.cos(az), np.sin(az)
+    rx = np.array([[1, 0, 0], [0, cx, -sx], [0, sx, cx]])
+    ry = np.array([[cy, 0, sy], [0, 1, 0], [-sy, 0, cy]])
+    rz = np.array([[cz, -sz, 0], [sz, cz, 0], [0, 0, 1]])
+    return rz @ ry @ rx
+
+
+def _transform(t: _Table) -> np.ndarray:
+    translate = t.vector("translate", (0.0, 0.0, 0.0))
+    rotate = t.vector("rotate_deg", (0.0, 0.0, 0.0))
+    scale_raw = t.raw("scale", 1.0)
+    if _is_number(scale_raw):
+        scale = (t.number("scale"),) * 3 if t.has("scale") else (1.0,) * 3
+    else:
+        scale = t.vector("scale")
+    if any(s == 0 for s in scale):
+        raise t.error("scale", scale_raw, "scale factors must be non-zero")
+    matrix = np.eye(4)
+    matrix[:3, :3] = _rotation_deg(rotate) @ np.diag(scale)
+    matrix[:3, 3] = translate
+    return matrix
+
+
+def _shape(t: _Table, base_dir: Path):
+    from raylab.scene import geometry
+
+    kinds = tuple(geometry.SHAPE_BUILDERS) + ("mesh",)
+    kind = t.choice("type", kinds)
+    mtl = None
+    if kind == "mesh":
+        raw_path = t.string("path")
+        path = Path(raw_path)
+        if not path.is_absolute():
+            path = base_dir / path
+        t.done()
+        try:
+            shape, mtl = geometry.load_mesh_file_with_material(path)
+        except geometry.GeometryError as exc:
+            raise t.error("path", raw_path, str(exc)) from None
+        return shape, mtl
+    builder = geometry.SHAPE_BUILDERS[kind]
+    kwargs = {}
+    for pname, param in inspect.signature(builder).parameters.items():
+        if not t.has(pname):
+            continue
+        default = param.default
+        if isinstance(default, bool):
+            kwargs[pname] = t.boolean(pname)
+        elif isinstance(default, int):
+            kwargs[pname] = t.number(pname, lo=0, integer=True)
+        elif isinstance(default, float):
+            kwargs[pname] = t.number(pname, lo=0.0, lo_open=True)
+        elif isinstance(default, tuple):
+            value = t.raw(pname)
+            if _is_number(value):
+                kwargs[pname] = (t.number(pname, lo=0.0, lo_open=True),) * len(default)
+            else:
+                vec = t.vector(pname, sizes=(len(default),))
+                if any(x <= 0 for x in vec):
+                    raise t.error(pname, list(vec), "sizes must be > 0")
+                kwargs[pname] = vec
+        elif isinstance(default, str):
+            kwargs[pname] = t.string(pname)
+    t.done()
+    try:
+        return builder(**kwargs), None
+    except geometry.GeometryError as exc:
+        raise ConfigError(t.source, t.path, t.data, str(exc)) from None
+
+
+def _object(t: _Table, index: int, base_dir: Path) -> SceneObject:
+    from raylab.scene.materials import material_from_mtl
+
+    name = t.string("name", f"object{index}")
+    shape, mtl = _shape(t.sub("shape"), base_dir)
+    world_from_object = _transform(t)
+    if t.has("material"):
+        material = _material(t, "material")
+    elif mtl is not None:
+        material = material_from_mtl(mtl)
+        t.raw("material", None)
+    else:
+        from raylab.scene.materials import Material
+
+        material = Material()
+    back = _material(t, "back_material", fallback=material) if t.has("back_material") else material
+    t.raw("back_material", None)
+    shading = t.choice("shading", SHADING_MODES, "phong")
+    if shading == "exact" and shape.analytic is None:
+        raise t.error("shading", shading, f"shape '{shape.name}' has no analytic normal; use flat, gouraud or phong")
+    lighting = t.sub("lighting")
+    specular = lighting.choice("specular", SPECULAR_CHOICES, None) if lighting.has("specular") else None
+    attenuation = (
+        lighting.choice("attenuation", ATTENUATION_CHOICES, None) if lighting.has("attenuation") else None
+    )
+    spot = lighting.choice("spot", SPOT_CHOICES, None) if lighting.has("spot") else None
+    lighting.done()
+    t.done()
+    return SceneObject(
+        name=name,
+        shape=shape,
+        world_from_object=world_from_object,
+        material=material,
+        back_material=back,
+        shading=shading,
+        specular=specular,
+        attenuation=attenuation,
+        spot=spot,
+    )

@@ -1,0 +1,93 @@
+"""Atomic writers for images, arrays and JSON: a crash never leaves a half-written file.
+
+Every writer writes to a temporary file in the destination folder, flushes it to disk, then
+renames it over the final name (``os.replace`` is atomic on POSIX). PNGs are sRGB-encoded
+from linear RGB with colour-science (IEC 61966-2-1 transfer function) and quantised to 8 bits;
+linear data is kept as ``.npy`` float32.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import json
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+__all__ = [
+    "atomic_path",
+    "encode_srgb8",
+    "write_bytes",
+    "write_json",
+    "write_npy",
+    "write_png",
+    "write_text",
+]
+
+
+@contextlib.contextmanager
+def atomic_path(path):
+    """Yield a temporary path beside ``path``; rename it over ``path`` when the block succeeds."""
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    os.close(fd)
+    tmp = Path(tmp)
+    try:
+        yield tmp
+        with open(tmp, "rb+") as handle:
+            os.fsync(handle.fileno())
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+
+
+def write_bytes(path, data: bytes) -> Path:
+    """Write ``data`` to ``path`` atomically."""
+    with atomic_path(path) as tmp:
+        tmp.write_bytes(data)
+    return Path(path)
+
+
+def write_text(path, text: str) -> Path:
+    """Write UTF-8 ``text`` to ``path`` atomically."""
+    return write_bytes(path, text.encode("utf-8"))
+
+
+def write_json(path, obj) -> Path:
+    """Write ``obj`` as indented JSON atomically (NaN/Inf are refused: they are not JSON)."""
+    return write_text(path, json.dumps(obj, indent=2, sort_keys=True, allow_nan=False) + "\n")
+
+
+def write_npy(path, array) -> Path:
+    """Write ``array`` as ``.npy`` atomically."""
+    buffer = io.BytesIO()
+    np.save(buffer, np.asarray(array), allow_pickle=False)
+    return write_bytes(path, buffer.getvalue())
+
+
+def encode_srgb8(linear) -> np.ndarray:
+    """Linear RGB (H, W, 3) -> sRGB-encoded uint8, clipping to [0, 1] first.
+
+    Notes
+    -----
+    ``colour.cctf_encoding(x, function="sRGB")``: 12.92 x for x <= 0.0031308, else
+    1.055 x^(1/2.4) − 0.055 (IEC 61966-2-1:1999). NaN becomes 0.
+    """
+    import colour
+
+    linear = np.nan_to_num(np.asarray(linear, dtype=np.float64), nan=0.0)
+    encoded = colour.cctf_encoding(np.clip(linear, 0.0, 1.0), function="sRGB")
+    return np.round(np.clip(encoded, 0.0, 1.0) * 255.0).astype(np.uint8)
+
+
+def write_png(path, linear) -> Path:
+    """Write a linear RGB (H, W, 3) float image as an sRGB 8-bit PNG, atomically."""
+    from PIL import Image
+
+    buffer = io.BytesIO()
+    Image.fromarray(encode_srgb8(linear)).save(buffer, format="PNG")
+    return write_bytes(path, buffer.getvalue())

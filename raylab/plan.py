@@ -1,0 +1,113 @@
+"""The effects planner: which passes a scene calls for, and which terms are worth evaluating.
+
+The planner looks at the scene only (not at the pixels) and decides what the renderer runs.
+Per hit, the renderer then skips what is exactly zero there (a shadow ray is cast only where the
+light's diffuse + specular contribution is non-zero). Only exact zeros are skipped, so the plan
+never changes the image; tests check both the counts and the image.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+__all__ = ["LightPlan", "Plan", "make_plan"]
+
+
+@dataclass(frozen=True)
+class LightPlan:
+    """What the renderer evaluates for one light."""
+
+    name: str
+    enabled: bool
+    directional: bool
+    spot: bool  # spot_cutoff_deg != 180: the spot factor is evaluated
+    direct: bool  # some diffuse or specular light reaches a material: direct terms evaluated
+    specular: bool  # light specular and some material specular are non-zero
+    ambient: bool  # the light's ambient term is non-zero for some material
+    shadows: bool  # shadow rays are cast (where the direct term is non-zero)
+
+
+@dataclass(frozen=True)
+class Plan:
+    """The passes and terms a scene calls for."""
+
+    lights: tuple
+    transparent_objects: tuple  # names of objects with transparency t < 1
+    transmission: str | None  # None: no transmission pass at all
+    max_depth: int  # transmission bounces allowed (0 when nothing is transparent)
+    shadows: bool  # any light casts shadow rays
+    specular: bool  # any specular work at all
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+    def explain(self) -> str:
+        """Human-readable summary, one decision per line (``raylab render --explain``)."""
+        lines = []
+        for light in self.lights:
+            if not light.enabled:
+                lines.append(f"light {light.name}: disabled, not evaluated")
+                continue
+            kind = "directional" if light.directional else ("spot" if light.spot else "point")
+            terms = [t for t, on in (("ambient", light.ambient), ("diffuse", light.direct),
+                                     ("specular", light.specular)) if on]
+            lines.append(
+                f"light {light.name} ({kind}): terms {', '.join(terms) or 'none'}; "
+                f"spot factor {'evaluated' if light.spot else 'skipped (not a spot)'}; "
+                f"shadow rays {'on, only where the direct term is non-zero' if light.shadows else 'off'}"
+            )
+        if self.transmission is None:
+            lines.append("transmission: no visible material is transparent, no transmission pass")
+        else:
+            lines.append(
+                f"transmission: {self.transmission} for {', '.join(self.transparent_objects)}, "
+                f"up to {self.max_depth} bounces"
+            )
+        lines.append(f"specular: {'evaluated' if self.specular else 'skipped (every k_s or light specular is 0)'}")
+        return "\n".join(lines)
+
+
+def _nonzero(rgb) -> bool:
+    return any(float(c) != 0.0 for c in tuple(rgb)[:3])
+
+
+def _products_nonzero(light_rgb, materials, attribute) -> bool:
+    return any(
+        any(float(a) * float(b) != 0.0 for a, b in zip(tuple(light_rgb)[:3], getattr(m, attribute)[:3]))
+        for m in materials
+    )
+
+
+def make_plan(scene) -> Plan:
+    """Decide the passes and terms for ``scene`` (a :class:`raylab.config.Scene`)."""
+    materials = [m for o in scene.objects for m in (o.material, o.back_material)]
+    lights = []
+    for light in scene.lights:
+        gl = light.gl
+        diffuse = _products_nonzero(gl.diffuse, materials, "diffuse")
+        specular = _products_nonzero(gl.specular, materials, "specular")
+        direct = diffuse or specular
+        lights.append(
+            LightPlan(
+                name=light.name,
+                enabled=light.enabled,
+                directional=float(gl.position[3]) == 0.0,
+                spot=float(gl.spot_cutoff_deg) != 180.0,
+                direct=light.enabled and direct,
+                specular=light.enabled and specular,
+                ambient=light.enabled and _products_nonzero(gl.ambient, materials, "ambient"),
+                shadows=light.enabled and direct and light.shadows and scene.render.shadows
+                and len(scene.objects) > 0,
+            )
+        )
+    transparent = tuple(
+        o.name for o in scene.objects if min(o.material.transparency, o.back_material.transparency) < 1.0
+    )
+    return Plan(
+        lights=tuple(lights),
+        transparent_objects=transparent,
+        transmission=scene.render.transmission if transparent else None,
+        max_depth=scene.render.max_depth if transparent else 0,
+        shadows=any(lp.shadows for lp in lights),
+        specular=any(lp.specular for lp in lights),
+    )

@@ -1,0 +1,477 @@
+"""The renderer: runs a plan over bands of rows, through ``trace`` and ``shading``, into a Render.
+
+Per band of pixel rows: primary rays (``camera_rays``) are cast; each hit is shaded by its
+object's shading mode (flat / Gouraud / Phong / exact), each light's direct term is multiplied by
+its shadow-ray visibility where that term is non-zero; transparent hits continue through the
+transmission pass of the plan (blend, Snell or Fresnel). The image is the mean of the samples
+of each pixel, in linear RGB.
+
+Where lighting is evaluated, per shading mode (the course's three models plus a reference):
+
+- ``flat``: once per face, at its centroid, with the face normal (``GL_FLAT``);
+- ``gouraud``: once per vertex seen in the frame, with the vertex normals, interpolated with the
+  hit's barycentrics (``GL_SMOOTH``);
+- ``phong``: per hit, with the interpolated and renormalised vertex normal;
+- ``exact``: per hit, with the primitive's analytic normal.
+
+Shadows: visibility is a per-pixel factor multiplied into each light's direct (diffuse +
+specular) term, in every mode, from a shadow ray cast at the exact hit point; the light's ambient
+term is never shadowed. With shadows off (``render.shadows = false``) the image is OpenGL's
+fixed-function result, and Gouraud then clamps at the vertices exactly as GL does.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from contextlib import contextmanager
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from raylab.plan import make_plan
+from raylab.scene.camera import camera_rays
+from raylab.trace import OFFSET_GAMMA, Tracer, offset_origins
+
+__all__ = ["Render", "render", "resolve_lights"]
+
+
+@dataclass
+class Render:
+    """A rendered frame: linear RGB image, auxiliary buffers and statistics.
+
+    ``image`` is (H, W, 3) float32 linear RGB; ``depth`` (H, W) is the primary hit distance
+    of each pixel's first sample (inf on a miss); ``object_id`` (H, W) its object index (−1 on a
+    miss); ``stats`` is a JSON-serialisable dict (rays per kind, hits, seconds per stage, plan).
+    """
+
+    image: np.ndarray
+    depth: np.ndarray
+    object_id: np.ndarray
+    stats: dict = field(default_factory=dict)
+
+
+# ---------------------------------------------------------------------------------------
+# Frame setup
+# ---------------------------------------------------------------------------------------
+def _transform_points(matrix, points):
+    return points @ matrix[:3, :3].T + matrix[:3, 3]
+
+
+def _normal_matrix(matrix):
+    return np.linalg.inv(matrix[:3, :3]).T
+
+
+def _unit(v):
+    length = np.linalg.norm(v, axis=-1, keepdims=True)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(length > 0, v / np.where(length > 0, length, 1.0), 0.0)
+
+
+def resolve_lights(scene):
+    """World-space ``GLLight`` of every light, following its attachment.
+
+    GL transforms ``GL_POSITION`` by the modelview matrix current at ``glLight`` time (and
+    ``GL_SPOT_DIRECTION`` by its upper 3x3): ``attach = "camera"`` means eye space (the light
+    moves with the viewer), ``"object:NAME"`` that object's space, ``"world"`` the world.
+    """
+    by_name = {o.name: o for o in scene.objects}
+    world = []
+    for light in scene.lights:
+        if light.attach == "world":
+            matrix = np.eye(4)
+        elif light.attach == "camera":
+            matrix = scene.camera.world_from_eye()
+        else:
+            matrix = by_name[light.attach.removeprefix("object:")].world_from_object
+        gl = light.gl
+        position = matrix @ np.asarray(gl.position, dtype=np.float64)
+        if gl.position[3] != 0.0:
+            position = np.append(position[:3] / position[3], 1.0)
+        direction = matrix[:3, :3] @ np.asarray(gl.spot_direction, dtype=np.float64)
+        world.append(replace(gl, position=tuple(position), spot_direction=tuple(_unit(direction))))
+    return world
+
+
+@dataclass
+class _Object:
+    index: int
+    vertices: np.ndarray  # world (V, 3)
+    faces: np.ndarray  # (F, 3) local vertex indices
+    vertex_normals: np.ndarray  # world unit (V, 3)
+    face_normals: np.ndarray  # world unit (F, 3)
+    object_from_world: np.ndarray
+    normal_matrix: np.ndarray
+    analytic: object
+    shading: str
+    methods: dict
+    materials: tuple  # (front GLMaterial, back GLMaterial)
+    transparency: tuple  # (front t, back t)
+    ior: tuple  # (front, back): float or (3,) tuple
+    cache: dict = field(default_factory=dict)
+
+
+class _Timer:
+    def __init__(self):
+        self.seconds: dict[str, float] = {}
+
+    @contextmanager
+    def __call__(self, stage):
+        start = time.perf_counter()
+        try:
+            yield
+        finally:
+            self.seconds[stage] = self.seconds.get(stage, 0.0) + time.perf_counter() - start
+
+
+class _Frame:
+    """Everything one render needs, in world space, plus its counters."""
+
+    def __init__(self, scene, threads, backend):
+        self.scene = scene
+        self.timer = _Timer()
+        self.plan = make_plan(scene)
+        self.dtype = np.float32 if scene.render.precision == "float32" else np.float64
+        with self.timer("setup"):
+            self.objects = []
+            meshes = []
+            model = scene.light_model
+            for i, obj in enumerate(scene.objects):
+                m = obj.world_from_object
+                shape = obj.shape
+                faces = np.asarray(shape.faces, dtype=np.int64)
+                if np.linalg.det(m[:3, :3]) < 0:  # a mirror flips the winding: keep it outward
+                    faces = faces[:, ::-1]
+                vertices = _transform_points(m, np.asarray(shape.vertices, dtype=np.float64))
+                nmat = _normal_matrix(m)
+                normals = _unit(np.asarray(shape.vertex_normals, dtype=np.float64) @ nmat.T)
+                corners = vertices[faces]
+                face_normals = _unit(np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0]))
+                front, back = obj.material, obj.back_material
+                self.objects.append(
+                    _Object(
+                        index=i,
+                        vertices=vertices,
+                        faces=faces,
+                        vertex_normals=normals,
+                        face_normals=face_normals,
+                        object_from_world=np.linalg.inv(m),
+                        normal_matrix=nmat,
+                        analytic=shape.analytic,
+                        shading=obj.shading,
+                        methods=dict(
+                            specular_method=obj.specular or model.specular,
+                            attenuation_method=obj.attenuation or model.attenuation,
+                            spot_method=obj.spot or model.spot,
+                        ),
+                        materials=(self._gl_material(front), self._gl_material(back)),
+                        transparency=(float(front.transparency), float(back.transparency)),
+                        ior=(front.ior, back.ior),
+                    )
+                )
+                meshes.append((vertices, faces))
+            self.tracer = Tracer(meshes, threads=threads, backend=backend)
+            self.lights = resolve_lights(scene)
+            self.active = [i for i, lp in enumerate(self.plan.lights) if lp.enabled]
+            cam = scene.camera
+            self.eye = np.asarray(cam.position, dtype=np.float64)
+            self.backward = -cam.basis()[2]
+            self.model_ambient = np.asarray(model.ambient[:3], dtype=np.float64)
+            self.background = np.asarray(scene.background, dtype=np.float64)
+            self.lit_hits = [0] * len(self.lights)
+            self.shadow_tested = [0] * len(self.lights)
+            self.hits = 0
+            self.scene_scale = float(np.max(np.abs(self.tracer.vertices))) if len(self.tracer.vertices) else 1.0
+
+    def _gl_material(self, material):
+        gl = material.to_gl()
+        if not self.plan.specular:
+            gl = replace(gl, specular=(0.0, 0.0, 0.0, gl.specular[3]))
+        return gl
+
+    # -- viewer --------------------------------------------------------------------------
+    def viewer(self, points, directions=None):
+        """Unit ``wo`` at ``points``: toward the ray origin (local viewer) or ``(0,0,1)``-eye."""
+        if not self.scene.light_model.local_viewer:
+            return np.broadcast_to(self.backward, points.shape)
+        if directions is not None:
+            return -_unit(directions)
+        return _unit(self.eye - points)
+
+
+# ---------------------------------------------------------------------------------------
+# Lighting at points
+# ---------------------------------------------------------------------------------------
+def _light_terms(frame, obj, side, points, normals, wo, li):
+    from raylab.shading.opengl import light_terms
+
+    dt = frame.dtype
+    amb, dif, spe = light_terms(
+        points.astype(dt), normals.astype(dt), np.asarray(wo, dtype=dt), frame.lights[li],
+        obj.materials[side], **obj.methods,
+    )
+    return amb.astype(np.float64), (dif + spe).astype(np.float64)
+
+
+def _base_colour(frame, obj, side):
+    mat = obj.materials[side]
+    return np.asarray(mat.emission[:3]) + frame.model_ambient * np.asarray(mat.ambient[:3])
+
+
+def _lighting(frame, obj, side, points, normals, wo):
+    """Unshadowed lighting at points: (base (n,3), [direct_l (n,3) per active light])."""
+    base = np.broadcast_to(_base_colour(frame, obj, side), points.shape).copy()
+    direct = []
+    for li in frame.active:
+        amb, d = _light_terms(frame, obj, side, points, normals, wo, li)
+        base += amb
+        direct.append(d)
+    return base, direct
+
+
+def _cached_lighting(frame, obj, side, kind, needed):
+    """Per-vertex (Gouraud) or per-face (flat) lighting, computed once per frame for what is seen."""
+    key = (kind, side)
+    count = obj.vertices.shape[0] if kind == "vertex" else obj.faces.shape[0]
+    if key not in obj.cache:
+        obj.cache[key] = (
+            np.zeros(count, bool),
+            np.zeros((count, 3)),
+            np.zeros((len(frame.active), count, 3)),
+        )
+    done, base, direct = obj.cache[key]
+    todo = needed[~done[needed]]
+    if todo.size:
+        sign = -1.0 if (side == 1 and frame.scene.light_model.two_side) else 1.0
+        if kind == "vertex":
+            points = obj.vertices[todo]
+            normals = sign * obj.vertex_normals[todo]
+        else:
+            points = obj.vertices[obj.faces[todo]].mean(axis=1)
+            normals = sign * obj.face_normals[todo]
+        b, d = _lighting(frame, obj, side, points, normals, frame.viewer(points))
+        base[todo] = b
+        for k, dk in enumerate(d):
+            direct[k, todo] = dk
+        done[todo] = True
+    return base, direct
+
+
+def _shadow_visibility(frame, points, ng, error, light):
+    """Visibility in [0, 1] of ``light`` from each point (1: unoccluded).
+
+    Opaque occluders block the light; each transparent occluder (t < 1) scales it by ``1 − t``
+    (the same rule in every transmission mode). Origins are pushed past the hit's error bound
+    along ``ng``, on the light's side; the ray stops short of a positional light by the light
+    position's own error bound.
+    """
+    position = np.asarray(light.position[:3], dtype=np.float64)
+    if light.position[3] == 0.0:
+        directions = np.broadcast_to(_unit(position), points.shape)
+        origins = offset_origins(points, ng, directions, error)
+        tfar = np.full(points.shape[0], np.inf)
+    else:
+        wi = position - points
+        origins = offset_origins(points, ng, wi, error)
+        directions = position - origins
+        distance = np.linalg.norm(directions, axis=-1)
+        short = OFFSET_GAMMA * (np.max(np.abs(position)) + np.max(np.abs(origins), axis=-1))
+        with np.errstate(invalid="ignore", divide="ignore"):
+            tfar = np.where(distance > short, 1.0 - short / np.where(distance > 0, distance, 1.0), 0.0)
+    if not frame.plan.transparent_objects:
+        return np.where(frame.tracer.occluded(origins, directions, tfar=tfar, kind="shadow"), 0.0, 1.0)
+    return _transmitted_visibility(frame, origins, directions, tfar)
+
+
+def _transmitted_visibility(frame, origins, directions, tfar):
+    """Shadow rays through transparent occluders: visibility ∏ (1 − t_k), 0 past an opaque one."""
+    vis = np.ones(origins.shape[0])
+    alive = np.arange(origins.shape[0])
+    o = origins.copy()
+    remaining = np.asarray(tfar, dtype=np.float64).copy()
+    for _ in range(frame.scene.render.max_depth + 1):
+        if alive.size == 0:
+            break
+        hits = frame.tracer.intersect(o[alive], directions[alive], tfar=remaining[alive], kind="shadow")
+        idx = np.flatnonzero(hits.hit)
+        t_obj = _hit_transparency(frame, hits, directions[alive], idx)
+        vis[alive[idx]] *= 1.0 - t_obj
+        keep = idx[t_obj < 1.0]
+        keep = keep[vis[alive[keep]] > 0]
+        new_o = offset_origins(hits.position[keep], hits.ng[keep], directions[alive[keep]], hits.error[keep])
+        travelled = np.einsum("ij,ij->i", new_o - o[alive[keep]], directions[alive[keep]]) / np.einsum(
+            "ij,ij->i", directions[alive[keep]], directions[alive[keep]]
+        )
+        o[alive[keep]] = new_o
+        remaining[alive[keep]] -= travelled
+        alive = alive[keep]
+    else:
+        vis[alive] = 0.0  # depth limit reached inside a chain of transparent occluders
+    return vis
+
+
+def _hit_transparency(frame, hits, directions, idx):
+    """Transparency t of the material on the side each hit ``idx`` sees (1 = opaque)."""
+    geom = hits.geom[idx]
+    back = np.einsum("ij,ij->i", directions[idx], hits.ng[idx]) > 0
+    table = np.array([o.transparency for o in frame.objects]).reshape(-1, 2)
+    return table[geom, back.astype(np.int64)]
+
+
+# ---------------------------------------------------------------------------------------
+# Shading hits
+# ---------------------------------------------------------------------------------------
+def _shade(frame, hits, directions, idx):
+    """Surface colour I_t (clamped lighting) of hits ``idx``: (m, 3) float64."""
+    out = np.zeros((idx.size, 3))
+    geom = hits.geom[idx]
+    back_facing = np.einsum("ij,ij->i", directions[idx], hits.ng[idx]) > 0
+    two_side = frame.scene.light_model.two_side
+    for oi in np.unique(geom):
+        obj = frame.objects[oi]
+        in_obj = geom == oi
+        for side in (0, 1):
+            if two_side:
+                sel = np.flatnonzero(in_obj & (back_facing == bool(side)))
+            elif side == 0:
+                sel = np.flatnonzero(in_obj)
+            else:
+                continue
+            if sel.size:
+                out[sel] = _shade_object(frame, obj, side, hits, directions, idx[sel])
+    return out
+
+
+def _shade_object(frame, obj, side, hits, directions, sel):
+    sign = -1.0 if (side == 1 and frame.scene.light_model.two_side) else 1.0
+    p = hits.position[sel]
+    ng = hits.ng[sel]
+    error = hits.error[sel]
+    local_face = hits.prim[sel].astype(np.int64)
+    shadows = [frame.plan.lights[li].shadows for li in frame.active]
+    if obj.shading in ("phong", "exact"):
+        if obj.shading == "phong":
+            tri = obj.faces[local_face]
+            u, v = hits.u[sel][:, None], hits.v[sel][:, None]
+            n = obj.vertex_normals
+            normals = _unit((1 - u - v) * n[tri[:, 0]] + u * n[tri[:, 1]] + v * n[tri[:, 2]])
+            bad = ~np.any(normals != 0, axis=1)
+            normals[bad] = obj.face_normals[local_face[bad]]
+        else:
+            p_obj = _transform_points(obj.object_from_world, p)
+            normals = _unit(obj.analytic.normal(p_obj) @ obj.normal_matrix.T)
+        base, direct = _lighting(frame, obj, side, p, sign * normals, frame.viewer(p, directions[sel]))
+    elif obj.shading == "gouraud":
+        tri = obj.faces[local_face]
+        base_v, direct_v = _cached_lighting(frame, obj, side, "vertex", np.unique(tri))
+        w = np.stack([1 - hits.u[sel] - hits.v[sel], hits.u[sel], hits.v[sel]], axis=1)[:, :, None]
+        if not any(shadows):  # GL: clamp at the vertices, then interpolate
+            colour_v = np.clip(base_v + direct_v.sum(axis=0), 0.0, 1.0)
+            return np.einsum("nkc,nk->nc", colour_v[tri], w[:, :, 0])
+        base = np.sum(base_v[tri] * w, axis=1)
+        direct = [np.sum(dv[tri] * w, axis=1) for dv in direct_v]
+    else:  # flat
+        base_f, direct_f = _cached_lighting(frame, obj, side, "face", np.unique(local_face))
+        base = base_f[local_face]
+        direct = [df[local_face] for df in direct_f]
+    colour = base
+    for k, li in enumerate(frame.active):
+        d = direct[k]
+        if shadows[k]:
+            need = np.flatnonzero(np.any(d > 0, axis=1))
+            frame.shadow_tested[li] += need.size
+            if need.size:
+                with frame.timer("shadow"):
+                    vis = _shadow_visibility(frame, p[need], ng[need], error[need], frame.lights[li])
+                d = d.copy()
+                d[need] *= vis[:, None]
+                frame.lit_hits[li] += int(np.count_nonzero(vis > 0))
+        else:
+            frame.lit_hits[li] += int(np.count_nonzero(np.any(d > 0, axis=1)))
+        colour = colour + d
+    return np.clip(colour, 0.0, 1.0)
+
+
+# ---------------------------------------------------------------------------------------
+# Radiance along rays (surface colour + transmission)
+# ---------------------------------------------------------------------------------------
+def _radiance(frame, directions, hits, depth, medium=None, channel=None):
+    """Colour seen along rays with closest ``hits``: background on a miss, else the blend."""
+    n = directions.shape[0]
+    out = np.broadcast_to(frame.background, (n, 3)).copy()
+    idx = np.flatnonzero(hits.hit)
+    frame.hits += idx.size if depth == 0 else 0
+    if idx.size == 0:
+        return out
+    with frame.timer("shading"):
+        surface = _shade(frame, hits, directions, idx)
+    out[idx] = surface
+    if frame.plan.transmission is None:
+        return out
+    t = _hit_transparency(frame, hits, directions, idx)
+    through = np.flatnonzero(t < 1.0)
+    if through.size == 0:
+        return out
+    if depth >= frame.plan.max_depth:
+        behind = np.broadcast_to(frame.background, (through.size, 3))  # documented fallback
+    else:
+        with frame.timer("transmission"):
+            from raylab.transmission import transmitted
+
+            behind = transmitted(frame, hits, directions, idx[through], depth, medium, channel)
+    tt = t[through][:, None]
+    out[idx[through]] = tt * surface[through] + (1.0 - tt) * behind
+    return out
+
+
+# ---------------------------------------------------------------------------------------
+# Entry point
+# ---------------------------------------------------------------------------------------
+def render(scene, *, threads=None, backend=None) -> Render:
+    """Render ``scene`` (a :class:`raylab.config.Scene`) and return a :class:`Render`."""
+    start = time.perf_counter()
+    options = scene.render
+    threads = threads or options.threads or None
+    frame = _Frame(scene, threads, backend or options.backend)
+    cam = scene.camera
+    image = np.zeros((cam.height, cam.width, 3), dtype=np.float32)
+    depth = np.full((cam.height, cam.width), np.inf, dtype=np.float32)
+    object_id = np.full((cam.height, cam.width), -1, dtype=np.int32)
+    band = max(4, options.band_rows - options.band_rows % 4)
+    for row in range(0, cam.height, band):
+        rows = slice(row, min(row + band, cam.height))
+        with frame.timer("camera"):
+            eye, dirs = camera_rays(cam, rows, seed=options.seed)
+            samples, nrows, width = dirs.shape[:3]
+            flat_dirs = dirs.reshape(-1, 3)
+        with frame.timer("primary"):
+            hits = frame.tracer.intersect(eye, flat_dirs, kind="primary", tile_width=width)
+        colour = _radiance(frame, flat_dirs, hits, 0)
+        image[rows] = colour.reshape(samples, nrows, width, 3).mean(axis=0)
+        depth[rows] = hits.t.reshape(samples, nrows, width)[0]
+        object_id[rows] = hits.geom.reshape(samples, nrows, width)[0]
+    frame.tracer.close()
+    seconds = dict(frame.timer.seconds)
+    seconds["total"] = time.perf_counter() - start
+    rays = {"primary": 0, "shadow": 0, "transmission": 0, "refraction": 0, "reflection": 0}
+    rays.update(frame.tracer.rays)
+    stats = {
+        "width": cam.width,
+        "height": cam.height,
+        "spp": cam.spp,
+        "threads": frame.tracer.threads,
+        "backend": frame.tracer.backend,
+        "precision": options.precision,
+        "rays": rays,
+        "rays_total": int(sum(rays.values())),
+        "hits": int(frame.hits),
+        "lights": [
+            {"name": lp.name, "shadow_rays_needed": int(frame.shadow_tested[i]), "lit_hits": int(frame.lit_hits[i])}
+            for i, lp in enumerate(frame.plan.lights)
+        ],
+        "seconds": seconds,
+        "plan": frame.plan.as_dict(),
+    }
+    if not math.isfinite(float(np.max(image, initial=0.0))):
+        raise FloatingPointError("render produced a non-finite pixel: this is a bug")
+    return Render(image=image, depth=depth, object_id=object_id, stats=stats)

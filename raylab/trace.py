@@ -1,0 +1,309 @@
+"""Ray casting with Embree: the only module that knows Embree.
+
+One Embree scene holds every object (``geomID`` = object index, ``primID`` = triangle index in
+that object). Rays go in as batches of arrays and hits come out as arrays, in the order given
+(keep primary rays in pixel-tile order: the packet backend packs 4x4 tiles).
+
+Two backends sit behind the same calls:
+
+- ``"embreex"``: ``embreex.EmbreeScene.run`` (one ``rtcIntersect1`` per ray, GIL released),
+  split over threads;
+- ``"packets"``: ``rtcIntersect16`` / ``rtcOccluded16`` from numba kernels on the Embree library
+  inside the embreex wheel (``raylab._embree_packets``), tested against the first.
+
+Hits are refined in float64: the position is rebuilt from Embree's barycentrics and the float64
+vertices, ``p = (1 − u − v) v0 + u v1 + v v2`` (Embree's convention, pinned by a test), and the
+geometric normal is the float64 unit face normal (winding order, counter-clockwise = front).
+
+Self-intersection is bounded, not guessed (Wächter & Binder 2019; pbrt-v4 §6.8.6): a hit
+carries an error bound ``ε_p = γ · (‖p‖∞ + extent∞(triangle))`` with ``γ = 64 · 2⁻²⁴``, which
+covers the float32 rounding of the origin (``‖p‖∞ · 2⁻²⁴`` per coordinate) and Embree's float32
+intersection error, which scales with the vertex coordinates relative to the ray origin. A
+secondary ray starts at ``p + ε_p · ng`` on the side it leaves from; shadow rays stop
+``ε_light`` short of the light. No fixed epsilon appears anywhere.
+"""
+
+from __future__ import annotations
+
+import os
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass, field
+
+import numpy as np
+
+__all__ = [
+    "BACKENDS",
+    "Hits",
+    "OFFSET_GAMMA",
+    "Tracer",
+    "error_bound",
+    "offset_origins",
+    "packets_available",
+]
+
+BACKENDS = ("auto", "packets", "embreex")
+
+#: Relative error bound factor of a hit position (in units of the float32 epsilon 2⁻²⁴).
+OFFSET_GAMMA = 64.0 * 2.0**-24
+
+
+def packets_available() -> bool:
+    """Whether the packet backend can run here (Embree 4.x library found inside embreex)."""
+    try:
+        from raylab import _embree_packets
+    except ImportError:
+        return False
+    return bool(_embree_packets.available())
+
+
+def error_bound(points: np.ndarray, extent: np.ndarray | float) -> np.ndarray:
+    """Per-point absolute error bound ``γ (‖p‖∞ + extent)`` of hit positions, (n,) float64."""
+    return OFFSET_GAMMA * (np.max(np.abs(points), axis=-1) + extent)
+
+
+def offset_origins(points, ng, directions, bound) -> np.ndarray:
+    """Push ``points`` past their error ``bound`` along ``ng``, on the side ``directions`` leave.
+
+    Parameters
+    ----------
+    points : (n, 3) float64 — hit positions.
+    ng : (n, 3) float64 — unit geometric normals (either orientation).
+    directions : (n, 3) — directions of the new rays (not necessarily unit).
+    bound : (n,) float64 — absolute error bounds (``error_bound``).
+
+    Returns
+    -------
+    (n, 3) float64 origins ``p + sign(d·ng) · bound · ng``.
+    """
+    side = np.where(np.einsum("ij,ij->i", directions, ng) >= 0.0, 1.0, -1.0)
+    return points + (side * bound)[:, None] * ng
+
+
+@dataclass
+class Hits:
+    """Closest hits of a batch of n rays (arrays in ray order).
+
+    ``hit`` is False on a miss; there ``t = inf``, ``prim = geom = -1`` and the other fields are 0.
+    ``position`` and ``ng`` are float64 (refined); ``ng`` is the unit geometric normal following
+    the triangle's winding (not flipped toward the ray). ``error`` is the position error bound.
+    """
+
+    t: np.ndarray
+    hit: np.ndarray
+    position: np.ndarray
+    ng: np.ndarray
+    u: np.ndarray
+    v: np.ndarray
+    prim: np.ndarray
+    geom: np.ndarray
+    face: np.ndarray  # global face index (into Tracer.faces), -1 on a miss
+    error: np.ndarray
+
+    def __len__(self) -> int:
+        return self.t.shape[0]
+
+
+@dataclass
+class _Counters:
+    rays: dict = field(default_factory=dict)
+    seconds: dict = field(default_factory=dict)
+
+
+class Tracer:
+    """One Embree scene over world-space triangle meshes, with batched, threaded queries.
+
+    Parameters
+    ----------
+    meshes : list of (vertices (V, 3) float64, faces (F, 3) int)
+        World-space meshes; the list index is the ``geom`` id reported in hits.
+    threads : int, optional
+        Threads per batch (default: ``os.cpu_count()``).
+    backend : {"auto", "packets", "embreex"}
+        ``auto`` picks ``packets`` when the Embree 4 library is found, else ``embreex``.
+
+    Attributes
+    ----------
+    rays : dict[str, int]
+        Rays cast so far per kind (``primary``, ``shadow``, ``transmission``, ``refraction`` …).
+    backend : str
+        The backend actually used.
+    """
+
+    def __init__(self, meshes, *, threads: int | None = None, backend: str = "auto"):
+        if backend not in BACKENDS:
+            raise ValueError(f"backend must be one of {BACKENDS}, not {backend!r}")
+        self.threads = max(1, int(threads or os.cpu_count() or 1))
+        if backend == "auto":
+            backend = "packets" if packets_available() else "embreex"
+        self.backend = backend
+        self.rays: dict[str, int] = {}
+        vertices, faces, self.face_offset = [], [], [0]
+        vertex_offset = 0
+        for v, f in meshes:
+            v = np.ascontiguousarray(v, dtype=np.float64)
+            f = np.ascontiguousarray(f, dtype=np.int64)
+            vertices.append(v)
+            faces.append(f + vertex_offset)
+            vertex_offset += v.shape[0]
+            self.face_offset.append(self.face_offset[-1] + f.shape[0])
+        self.face_offset = np.asarray(self.face_offset, dtype=np.int64)
+        self.vertices = np.concatenate(vertices) if vertices else np.zeros((0, 3))
+        self.faces = np.concatenate(faces) if faces else np.zeros((0, 3), np.int64)
+        corners = self.vertices[self.faces]  # (F, 3, 3)
+        normal = np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0])
+        length = np.linalg.norm(normal, axis=-1)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            self.face_normals = np.where(length[:, None] > 0, normal / length[:, None], 0.0)
+        self.face_extent = (
+            np.max(np.abs(corners - corners.mean(axis=1, keepdims=True)), axis=(1, 2))
+            if len(corners)
+            else np.zeros(0)
+        )
+        self._build([(v, f) for v, f in meshes])
+
+    # -- backends -------------------------------------------------------------------------
+    def _build(self, meshes):
+        float_meshes = [
+            (np.ascontiguousarray(v, dtype=np.float32), np.ascontiguousarray(f, dtype=np.int32))
+            for v, f in meshes
+        ]
+        if self.backend == "packets":
+            from raylab._embree_packets import PacketScene
+
+            self._packets = PacketScene(float_meshes, robust=True)
+            self._scene = None
+        else:
+            from embreex import rtcore_scene
+            from embreex.mesh_construction import TriangleMesh
+
+            self._packets = None
+            self._scene = rtcore_scene.EmbreeScene(robust=True)
+            self._meshes = [TriangleMesh(self._scene, v, f) for v, f in float_meshes]
+            # Commit now (embreex commits on the first run) so that threads never race it.
+            if float_meshes:
+                self._scene.run(
+                    np.zeros((1, 3), np.float32), np.ones((1, 3), np.float32), query="OCCLUDED"
+                )
+
+    def _chunks(self, n: int):
+        parts = min(self.threads, max(1, n // 4096))
+        bounds = np.linspace(0, n, parts + 1).astype(np.int64)
+        return list(zip(bounds[:-1], bounds[1:]))
+
+    def _run_embreex(self, origins, directions, tfar, occluded):
+        chunks = self._chunks(origins.shape[0])
+
+        def work(span):
+            lo, hi = span
+            dists = np.array(tfar[lo:hi], dtype=np.float32)  # run() overwrites it: a copy
+            if occluded:
+                return self._scene.run(origins[lo:hi], directions[lo:hi], dists, query="OCCLUDED")
+            return self._scene.run(origins[lo:hi], directions[lo:hi], dists, output=1)
+
+        if len(chunks) == 1:
+            parts = [work(chunks[0])]
+        else:
+            with ThreadPoolExecutor(len(chunks)) as pool:
+                parts = list(pool.map(work, chunks))
+        if occluded:
+            return np.concatenate(parts) == 0
+        out = {k: np.concatenate([p[k] for p in parts]) for k in ("u", "v", "tfar", "primID", "geomID")}
+        return out["tfar"], out["primID"], out["geomID"], out["u"], out["v"]
+
+    # -- queries --------------------------------------------------------------------------
+    @staticmethod
+    def _as_rays(origins, directions, tfar):
+        directions = np.ascontiguousarray(directions, dtype=np.float32).reshape(-1, 3)
+        n = directions.shape[0]
+        origins = np.ascontiguousarray(np.broadcast_to(origins, (n, 3)), dtype=np.float32)
+        if tfar is None:
+            tfar = np.full(n, np.inf, np.float32)
+        else:
+            tfar = np.ascontiguousarray(np.broadcast_to(tfar, (n,)), dtype=np.float32)
+        return origins, directions, tfar
+
+    def _count(self, kind: str, n: int) -> None:
+        self.rays[kind] = self.rays.get(kind, 0) + int(n)
+
+    def intersect(self, origins, directions, *, tfar=None, kind: str = "primary", tile_width=None) -> Hits:
+        """Closest hits of rays ``origins + t · directions``, ``0 <= t <= tfar``.
+
+        Parameters
+        ----------
+        origins : (n, 3) or (3,) float — ray origins (cast to float32 for Embree).
+        directions : (n, 3) float — directions (need not be unit; ``t`` is in their units).
+        tfar : (n,) float, optional — upper bound on ``t`` (default inf).
+        kind : str — counter the rays are added to.
+        tile_width : int, optional — rays form a row-major image of this width (packets: 4x4 tiles).
+
+        Returns
+        -------
+        Hits
+        """
+        o32, d32, tf32 = self._as_rays(origins, directions, tfar)
+        n = d32.shape[0]
+        self._count(kind, n)
+        if n == 0 or self.faces.shape[0] == 0:
+            return self._empty_hits(n)
+        if self._packets is not None:
+            t, prim, geom, u, v, _ = self._packets.intersect(
+                o32, d32, tf32, tile_width=tile_width, threads=self.threads
+            )
+        else:
+            t, prim, geom, u, v = self._run_embreex(o32, d32, tf32, occluded=False)
+        return self._refine(t, prim, geom, u, v)
+
+    def occluded(self, origins, directions, *, tfar=None, kind: str = "shadow") -> np.ndarray:
+        """True where something lies on the segment ``origins + t · directions``, ``0 <= t <= tfar``."""
+        o32, d32, tf32 = self._as_rays(origins, directions, tfar)
+        n = d32.shape[0]
+        self._count(kind, n)
+        if n == 0 or self.faces.shape[0] == 0:
+            return np.zeros(n, dtype=bool)
+        if self._packets is not None:
+            return self._packets.occluded(o32, d32, tf32, threads=self.threads)
+        return self._run_embreex(o32, d32, tf32, occluded=True)
+
+    def _empty_hits(self, n: int) -> Hits:
+        return Hits(
+            t=np.full(n, np.inf),
+            hit=np.zeros(n, bool),
+            position=np.zeros((n, 3)),
+            ng=np.zeros((n, 3)),
+            u=np.zeros(n),
+            v=np.zeros(n),
+            prim=np.full(n, -1, np.int32),
+            geom=np.full(n, -1, np.int32),
+            face=np.full(n, -1, np.int64),
+            error=np.zeros(n),
+        )
+
+    def _refine(self, t, prim, geom, u, v) -> Hits:
+        from raylab._refine_kernel import refine
+
+        n = t.shape[0]
+        hits = Hits(
+            t=np.empty(n),
+            hit=prim >= 0,
+            position=np.empty((n, 3)),
+            ng=np.empty((n, 3)),
+            u=np.empty(n),
+            v=np.empty(n),
+            prim=np.asarray(prim, dtype=np.int32),
+            geom=np.asarray(geom, dtype=np.int32),
+            face=np.empty(n, np.int64),
+            error=np.empty(n),
+        )
+        refine(
+            t, hits.prim, hits.geom, u, v, self.face_offset, self.faces, self.vertices,
+            self.face_normals, self.face_extent, OFFSET_GAMMA,
+            hits.t, hits.position, hits.ng, hits.u, hits.v, hits.face, hits.error,
+        )
+        return hits
+
+    def close(self) -> None:
+        """Release the backend's scene."""
+        if getattr(self, "_packets", None) is not None:
+            self._packets.close()
+            self._packets = None
+        self._scene = None
