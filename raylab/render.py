@@ -395,7 +395,7 @@ def _shade_object(frame, obj, side, hits, directions, sel):
 # ---------------------------------------------------------------------------------------
 # Radiance along rays (surface colour + transmission)
 # ---------------------------------------------------------------------------------------
-def _radiance(frame, directions, hits, depth, medium=None, channel=None):
+def _radiance(frame, directions, hits, depth, channel=None):
     """Colour seen along rays with closest ``hits``: background on a miss, else the blend."""
     n = directions.shape[0]
     out = np.broadcast_to(frame.background, (n, 3)).copy()
@@ -418,7 +418,7 @@ def _radiance(frame, directions, hits, depth, medium=None, channel=None):
         with frame.timer("transmission"):
             from raylab.transmission import transmitted
 
-            behind = transmitted(frame, hits, directions, idx[through], depth, medium, channel)
+            behind = transmitted(frame, hits, directions, idx[through], depth, channel)
     tt = t[through][:, None]
     out[idx[through]] = tt * surface[through] + (1.0 - tt) * behind
     return out
