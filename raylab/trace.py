@@ -16,9 +16,11 @@ vertices, ``p = (1 − u − v) v0 + u v1 + v v2`` (Embree's convention, pinned 
 geometric normal is the float64 unit face normal (winding order, counter-clockwise = front).
 
 Self-intersection is bounded, not guessed (Wächter & Binder 2019; pbrt-v4 §6.8.6): a hit
-carries an error bound ``ε_p = γ · (‖p‖∞ + extent∞(triangle))`` with ``γ = 64 · 2⁻²⁴``, which
+carries an error bound ``ε_p = γ · (‖p‖∞ + extent∞(triangle))`` with ``γ = 16 · 2⁻²⁴``, which
 covers the float32 rounding of the origin (``‖p‖∞ · 2⁻²⁴`` per coordinate) and Embree's float32
-intersection error, which scales with the vertex coordinates relative to the ray origin. A
+intersection error, which scales with the vertex coordinates relative to the ray origin
+(``γ = 1 · 2⁻²⁴`` already passes the 100,000-ray no-rehit tests at 1e-3, 1 and 1e4 scales and
+1e4 from the origin; 16 is the safety margin). A
 secondary ray starts at ``p + ε_p · ng`` on the side it leaves from; shadow rays stop
 ``ε_light`` short of the light. No fixed epsilon appears anywhere.
 """
@@ -44,7 +46,7 @@ __all__ = [
 BACKENDS = ("auto", "packets", "embreex")
 
 #: Relative error bound factor of a hit position (in units of the float32 epsilon 2⁻²⁴).
-OFFSET_GAMMA = 64.0 * 2.0**-24
+OFFSET_GAMMA = 16.0 * 2.0**-24
 
 
 def packets_available() -> bool:

@@ -1,0 +1,88 @@
+"""A 64x64 render against expectations derived by hand (analytic ray-sphere geometry)."""
+
+import math
+
+import numpy as np
+import pytest
+
+from raylab.config import scene_from_dict
+from raylab.render import render
+from raylab.scene.camera import camera_rays
+
+KD = (0.8, 0.5, 0.2)
+BACKGROUND = (0.1, 0.2, 0.3)
+
+
+def _scene(shading="exact", light_position=(0.0, 0.0, 1.0, 0.0), **light):
+    return {
+        "background": list(BACKGROUND),
+        "camera": {"position": [0.0, 0.0, 4.0], "look_at": [0.0, 0.0, 0.0], "fov_deg": 40.0, "width": 64, "height": 64},
+        "light_model": {"ambient": [0.0, 0.0, 0.0]},
+        "lights": [{"position": list(light_position), **light}],
+        "objects": [
+            {
+                "name": "ball",
+                "shape": {"type": "sphere", "radius": 1.0, "subdivisions": 6},
+                "material": {"ambient": [0.0, 0.0, 0.0], "diffuse": list(KD), "specular": [0.0, 0.0, 0.0]},
+                "shading": shading,
+            }
+        ],
+    }
+
+
+def _analytic_sphere(cam_pos, directions, radius=1.0):
+    """Ray / sphere at the origin: hit mask and unit normals, solved by the quadratic formula."""
+    o = np.asarray(cam_pos, dtype=np.float64)
+    b = directions @ o
+    c = o @ o - radius**2
+    disc = b * b - c
+    hit = disc > 0
+    t = -b - np.sqrt(np.where(hit, disc, 0.0))
+    p = o + t[..., None] * directions
+    return hit, p / radius
+
+
+def test_silhouette_background_and_lambert_everywhere():
+    scene = scene_from_dict(_scene(), source="test")
+    result = render(scene)
+    image = result.image.astype(np.float64)
+    _, dirs = camera_rays(scene.camera)
+    hit, n = _analytic_sphere(scene.camera.position, dirs[0])
+    # Pixels whose centre ray misses by a clear margin are background, exactly.
+    np.testing.assert_array_equal(image[~hit], np.broadcast_to(BACKGROUND, image[~hit].shape).astype(np.float32))
+    # Silhouette: the sphere subtends asin(r / D); its radius in pixels is tan(asin(1/4)) / tan(20°) · 32.
+    radius_px = math.tan(math.asin(1 / 4)) / math.tan(math.radians(20)) * 32
+    covered = np.count_nonzero(result.object_id == 0)
+    assert covered == pytest.approx(math.pi * radius_px**2, rel=0.03)
+    # Lambert with a directional light along +z (towards the camera): I = k_d · max(n·z, 0).
+    lambert = np.asarray(KD) * np.maximum(n[..., 2], 0.0)[..., None]
+    inside = hit & (result.object_id == 0)
+    err = np.abs(image[inside] - lambert[inside])
+    # exact shading: only Embree's float32 hit position and the mesh chord differ from the analytic sphere
+    assert err.max() < 2e-3
+    # centre pixel value by hand: 0.8, 0.5, 0.2 (N·L = 1 at the sphere's front)
+    assert image[32, 32] == pytest.approx(KD, abs=2e-3)
+
+
+def test_point_light_with_opengl_attenuation():
+    # A point light at the camera; GL attenuation 1 / (kc + kl d + kq d²) with d = 3 at the centre.
+    scene = scene_from_dict(
+        _scene(light_position=(0.0, 0.0, 4.0, 1.0), constant_attenuation=0.5, linear_attenuation=0.25,
+               quadratic_attenuation=0.125),
+        source="test",
+    )
+    image = render(scene).image.astype(np.float64)
+    att = 1 / (0.5 + 0.25 * 3 + 0.125 * 9)
+    # the centre pixel's ray hits 0.6% of a pixel off the axis: N·L = 1 - O(1e-4)
+    assert image[32, 32] == pytest.approx(np.asarray(KD) * att, rel=2e-3)
+
+
+def test_statistics_count_rays_and_hits():
+    scene = scene_from_dict(_scene(), source="test")
+    result = render(scene)
+    stats = result.stats
+    assert stats["rays"]["primary"] == 64 * 64
+    assert stats["hits"] == np.count_nonzero(result.object_id >= 0)
+    assert stats["rays"]["transmission"] == 0
+    assert stats["width"] == 64 and stats["height"] == 64
+    assert stats["seconds"]["total"] > 0
