@@ -1,0 +1,420 @@
+"""The full OpenGL 1.x fixed-function lighting equation (OpenGL 2.1 spec §2.14.1).
+
+:class:`GLLight` and :class:`GLMaterial` hold ``glLight`` / ``glMaterial`` parameters
+under GL's own names with GL's defaults; :func:`light_terms` evaluates one light's
+bracket of the equation, already multiplied by attenuation and spot; and
+:func:`opengl_lighting` sums them into the colour OpenGL computes for a vertex, so a
+user can check an OpenGL program against it. Every model it uses (Lambert, the
+specular lobes, attenuation, spot) is the one in :mod:`raylab.shading.models`; this
+module only assembles them.
+
+Frames: :func:`opengl_lighting` works in **eye space** (viewer at the origin looking
+down ``-z``), like GL, which transforms ``GL_POSITION`` and ``GL_SPOT_DIRECTION`` by
+the modelview matrix current at the ``glLight`` call. :func:`light_terms` works in any
+one frame in which the points, normals, ``wo`` and the light are all expressed.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+
+from raylab.shading.models import (
+    _float_dtype,
+    _normalize,
+    _term,
+    ambient,
+    attenuation,
+    lambert,
+    specular,
+    spot,
+)
+
+__all__ = ["GLLight", "GLMaterial", "light_terms", "opengl_lighting"]
+
+
+def _floats(name: str, value, n: int) -> tuple[float, ...]:
+    values = tuple(float(v) for v in np.asarray(value, dtype=np.float64).reshape(-1))
+    if len(values) != n:
+        raise ValueError(f"{name} must have {n} components, got {value!r}")
+    if not all(np.isfinite(values)):
+        raise ValueError(f"{name} must be finite, got {value!r}")
+    return values
+
+
+def _scalar(name: str, value, lo: float, hi: float) -> float:
+    v = float(value)
+    if not lo <= v <= hi:
+        raise ValueError(f"{name} must lie in [{lo}, {hi}], got {value!r}")
+    return v
+
+
+@dataclass(frozen=True)
+class GLLight:
+    """One OpenGL light source: the ``glLight`` parameters, GL names, ``GL_LIGHT0`` defaults.
+
+    Parameters
+    ----------
+    ambient : (4,) float, default (0, 0, 0, 1)
+        ``GL_AMBIENT``, RGBA intensity of the light's ambient term.
+    diffuse : (4,) float, default (1, 1, 1, 1)
+        ``GL_DIFFUSE``. GL's default for ``GL_LIGHT0``; lights 1..7 default to
+        ``(0, 0, 0, 1)`` in GL — pass that explicitly to mimic them.
+    specular : (4,) float, default (1, 1, 1, 1)
+        ``GL_SPECULAR`` (same remark as ``diffuse`` for lights 1..7).
+    position : (4,) float, default (0, 0, 1, 0)
+        ``GL_POSITION`` (x, y, z, w). ``w = 0``: a directional light, ``(x, y, z)`` is the
+        direction *towards* the light (normalised, as GL does); ``w != 0``: a positional
+        light at ``(x, y, z) / w``. The default is a directional light shining down ``-z``.
+    spot_direction : (3,) float, default (0, 0, -1)
+        ``GL_SPOT_DIRECTION``, normalised when used (GL normalises it too).
+    spot_exponent : float, default 0
+        ``GL_SPOT_EXPONENT``, in [0, 128].
+    spot_cutoff_deg : float, default 180
+        ``GL_SPOT_CUTOFF`` in degrees, in [0, 90] or exactly 180 (not a spot).
+    constant_attenuation, linear_attenuation, quadratic_attenuation : float, default 1, 0, 0
+        ``GL_CONSTANT/LINEAR/QUADRATIC_ATTENUATION`` (``kc, kl, kq``), each >= 0.
+
+    Raises
+    ------
+    ValueError
+        A parameter GL would reject (``GL_INVALID_VALUE``): wrong length, non-finite,
+        exponent outside [0, 128], cutoff outside [0, 90] ∪ {180}, negative attenuation.
+
+    References
+    ----------
+    OpenGL 2.1 specification §2.14.1, table 2.11 (defaults); the course's
+    ``glLight`` table.
+    """
+
+    ambient: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 1.0)
+    diffuse: tuple[float, float, float, float] = (1.0, 1.0, 1.0, 1.0)
+    specular: tuple[float, float, float, float] = (1.0, 1.0, 1.0, 1.0)
+    position: tuple[float, float, float, float] = (0.0, 0.0, 1.0, 0.0)
+    spot_direction: tuple[float, float, float] = (0.0, 0.0, -1.0)
+    spot_exponent: float = 0.0
+    spot_cutoff_deg: float = 180.0
+    constant_attenuation: float = 1.0
+    linear_attenuation: float = 0.0
+    quadratic_attenuation: float = 0.0
+
+    def __post_init__(self):
+        for name, n in (("ambient", 4), ("diffuse", 4), ("specular", 4), ("position", 4), ("spot_direction", 3)):
+            object.__setattr__(self, name, _floats(name, getattr(self, name), n))
+        object.__setattr__(self, "spot_exponent", _scalar("spot_exponent", self.spot_exponent, 0.0, 128.0))
+        cutoff = float(self.spot_cutoff_deg)
+        if not (cutoff == 180.0 or 0.0 <= cutoff <= 90.0):
+            raise ValueError(f"spot_cutoff_deg must lie in [0, 90] or be 180, got {self.spot_cutoff_deg!r}")
+        object.__setattr__(self, "spot_cutoff_deg", cutoff)
+        for name in ("constant_attenuation", "linear_attenuation", "quadratic_attenuation"):
+            object.__setattr__(self, name, _scalar(name, getattr(self, name), 0.0, np.inf))
+
+    @property
+    def is_directional(self) -> bool:
+        """True when ``position`` has ``w = 0`` (GL's directional light)."""
+        return self.position[3] == 0.0
+
+
+@dataclass(frozen=True)
+class GLMaterial:
+    """An OpenGL material: the ``glMaterial`` parameters, GL names and defaults.
+
+    Parameters
+    ----------
+    ambient : (4,) float, default (0.2, 0.2, 0.2, 1)
+        ``GL_AMBIENT`` reflectance, RGBA.
+    diffuse : (4,) float, default (0.8, 0.8, 0.8, 1)
+        ``GL_DIFFUSE`` reflectance; its alpha is the alpha of the lit colour. The default
+        is the OpenGL spec's (table 2.11); the course's table gives 1.0, which is wrong.
+    specular : (4,) float, default (0, 0, 0, 1)
+        ``GL_SPECULAR`` reflectance.
+    emission : (4,) float, default (0, 0, 0, 1)
+        ``GL_EMISSION``, RGBA.
+    shininess : float, default 0
+        ``GL_SHININESS``, the specular exponent, in [0, 128].
+
+    Raises
+    ------
+    ValueError
+        Wrong length, non-finite value, or shininess outside [0, 128].
+
+    References
+    ----------
+    OpenGL 2.1 specification §2.14.1, table 2.11.
+    """
+
+    ambient: tuple[float, float, float, float] = (0.2, 0.2, 0.2, 1.0)
+    diffuse: tuple[float, float, float, float] = (0.8, 0.8, 0.8, 1.0)
+    specular: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 1.0)
+    emission: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 1.0)
+    shininess: float = 0.0
+
+    def __post_init__(self):
+        for name in ("ambient", "diffuse", "specular", "emission"):
+            object.__setattr__(self, name, _floats(name, getattr(self, name), 4))
+        object.__setattr__(self, "shininess", _scalar("shininess", self.shininess, 0.0, 128.0))
+
+
+class _MaterialArrays(NamedTuple):
+    """A material as arrays broadcastable against the points (per-point for two-sided lighting)."""
+
+    ambient: np.ndarray  # (..., 4)
+    diffuse: np.ndarray  # (..., 4)
+    specular: np.ndarray  # (..., 4)
+    emission: np.ndarray  # (..., 4)
+    shininess: np.ndarray  # (...)
+
+
+def _material_arrays(front: GLMaterial, back: GLMaterial, use_back: np.ndarray | None, dtype) -> _MaterialArrays:
+    """The material per point: ``back`` where ``use_back`` (bool (...)), else ``front``."""
+    fields = []
+    for name in _MaterialArrays._fields:
+        f = np.asarray(getattr(front, name), dtype=dtype)
+        if use_back is not None and back is not front:
+            b = np.asarray(getattr(back, name), dtype=dtype)
+            mask = use_back[..., None] if f.ndim == 1 else use_back
+            f = np.where(mask, b, f)
+        fields.append(f)
+    return _MaterialArrays(*fields)
+
+
+def _light_terms(p, n, wo, light: GLLight, mat: _MaterialArrays, specular_method, attenuation_method, spot_method):
+    """:func:`light_terms` on arrays already of one dtype; ``mat`` may vary per point."""
+    dtype = p.dtype
+    position = np.asarray(light.position, dtype=np.float64)
+    if light.is_directional:
+        wi, _ = _normalize(position[:3].astype(dtype))
+        att = np.ones(p.shape[:-1], dtype=dtype)
+    else:
+        wi, d = _normalize((position[:3] / position[3]).astype(dtype) - p)
+        att = attenuation(
+            d,
+            method=attenuation_method,
+            constant=light.constant_attenuation,
+            linear=light.linear_attenuation,
+            quadratic=light.quadratic_attenuation,
+        )
+    spot_factor = spot(-wi, light.spot_direction, light.spot_exponent, light.spot_cutoff_deg, method=spot_method)
+    scale = _term(np.asarray(att, dtype=dtype), np.asarray(spot_factor, dtype=dtype))[..., None]
+    cos_theta_i = lambert(n, wi)[..., None]
+    f_spec = specular(n, wi, wo, mat.shininess, method=specular_method)[..., None]
+    light_ambient, light_diffuse, light_specular = (
+        np.asarray(c[:3], dtype=dtype) for c in (light.ambient, light.diffuse, light.specular)
+    )
+    ambient_rgb = _term(scale, ambient(mat.ambient[..., :3], light_ambient))
+    diffuse_rgb = _term(_term(scale, cos_theta_i), ambient(mat.diffuse[..., :3], light_diffuse))
+    specular_rgb = _term(_term(scale, f_spec), ambient(mat.specular[..., :3], light_specular))
+    shape = np.broadcast_shapes(p.shape, n.shape, np.shape(wo))
+    return tuple(np.broadcast_to(t, shape) for t in (ambient_rgb, diffuse_rgb, specular_rgb))
+
+
+def light_terms(
+    points,
+    normals,
+    wo,
+    light: GLLight,
+    material: GLMaterial,
+    *,
+    specular_method: str = "blinn-phong",
+    attenuation_method: str = "opengl",
+    spot_method: str = "opengl",
+):
+    """One light's contribution to the OpenGL equation, split into its three terms.
+
+    Parameters
+    ----------
+    points : (..., 3) float array_like
+        Surface points, in the frame of the light's ``position`` and ``spot_direction``.
+    normals : (..., 3) float array_like
+        Unit shading normals, same frame; used as given (like GL with unit normals or
+        ``GL_NORMALIZE``; GL does not renormalise otherwise).
+    wo : (..., 3) or (3,) float array_like
+        Unit direction from each point to the viewer (GL: ``VP_e``, or ``(0, 0, 1)`` in eye
+        space when ``GL_LIGHT_MODEL_LOCAL_VIEWER`` is false).
+    light : GLLight
+    material : GLMaterial
+    specular_method : {"blinn-phong", "phong"}
+        ``"blinn-phong"`` is GL's ``(n ⊙ ĥ)^{s_rm}`` with ``ĥ = normalize(L + wo)``.
+    attenuation_method : {"opengl", "clamped-polynomial", "inverse-square", "none"}
+        Used for positional lights only; the light's ``kc, kl, kq`` are its coefficients.
+    spot_method : {"opengl", "cone"}
+        ``"opengl"``: GL's spot effect; ``"cone"``: the course's ``cos^c γ`` with the
+        light's ``spot_exponent`` as ``c`` and ``spot_cutoff_deg`` as ``δ``.
+
+    Returns
+    -------
+    ambient_rgb, diffuse_rgb, specular_rgb : (..., 3) ndarray
+        ``att·spot·a_cli·a_cm``, ``att·spot·max(L·n, 0)·d_cli·d_cm`` and
+        ``att·spot·f_spec·s_cli·s_cm`` (RGB; alphas are not used). Their sum is the light's
+        term in the sum of :func:`opengl_lighting`; a renderer multiplies the last two
+        (not the ambient one) by a shadow visibility. dtype: float32 if the points,
+        normals and ``wo`` are float32, else float64.
+
+    Notes
+    -----
+    - Directional light (``w = 0``): ``L = normalize(x, y, z)``, ``att = 1`` (GL
+      attenuates positional lights only); the spot effect still applies, with
+      ``v = -L`` (GL does the same).
+    - Positional light: ``P = (x, y, z) / w``, ``L = normalize(P - p)``, ``d = |P - p|``,
+      ``att = attenuation(d, method, kc, kl, kq)``, spot with ``v = -L``.
+    - A point exactly at the light (``d = 0``): ``L`` is undefined and is taken as the
+      zero vector, so the diffuse and specular terms are 0 and the spot test sees
+      ``v·d = 0``. The ambient term is ``att(0)·spot·a_cli·a_cm``: with GL's default
+      ``kc = 1`` it is finite; with ``kc = 0`` (or ``"inverse-square"``) ``att`` is
+      ``+inf`` and the ambient term is ``+inf`` where ``a_cli·a_cm > 0`` (what IEEE
+      arithmetic gives in GL), 0 elsewhere. Products use ``0·inf := 0``, so no NaN is
+      created.
+
+    References
+    ----------
+    OpenGL 2.1 specification §2.14.1 (Lighting Operation).
+    """
+    dtype = _float_dtype(points, normals, wo)
+    p = np.asarray(points, dtype=dtype)
+    n = np.asarray(normals, dtype=dtype)
+    wo = np.asarray(wo, dtype=dtype)
+    mat = _material_arrays(material, material, None, dtype)
+    return _light_terms(p, n, wo, light, mat, specular_method, attenuation_method, spot_method)
+
+
+def opengl_lighting(
+    points,
+    normals,
+    lights: Sequence[GLLight],
+    front: GLMaterial,
+    back: GLMaterial | None = None,
+    *,
+    model_ambient=(0.2, 0.2, 0.2, 1.0),
+    local_viewer: bool = False,
+    two_side: bool = False,
+    front_facing=None,
+    clamp: bool = True,
+    specular_method: str = "blinn-phong",
+    attenuation_method: str = "opengl",
+    spot_method: str = "opengl",
+    visibility=None,
+):
+    """The colour OpenGL's fixed-function lighting gives a vertex (OpenGL 2.1 spec §2.14.1).
+
+    Parameters
+    ----------
+    points : (..., 3) float array_like
+        Eye-space positions (viewer at the origin, looking down ``-z``).
+    normals : (..., 3) float array_like
+        Eye-space unit normals (what GL has after the inverse-transpose modelview and,
+        if enabled, ``GL_NORMALIZE``); used as given.
+    lights : sequence of GLLight
+        The enabled lights, positions and spot directions in eye space. Any number.
+    front : GLMaterial
+        The front material (``GL_FRONT``).
+    back : GLMaterial, optional
+        The back material (``GL_BACK``), used only with ``two_side``; default ``front``.
+    model_ambient : (4,) float, default (0.2, 0.2, 0.2, 1)
+        ``GL_LIGHT_MODEL_AMBIENT`` (``a_cs``).
+    local_viewer : bool, default False
+        ``GL_LIGHT_MODEL_LOCAL_VIEWER``: False: ``VP_e = (0, 0, 1)``; True:
+        ``VP_e = normalize(-p)`` (the zero vector for a point at the eye).
+    two_side : bool, default False
+        ``GL_LIGHT_MODEL_TWO_SIDE``: where ``front_facing`` is False, light with ``back``
+        and the flipped normal ``-n``. When False, every point uses ``front`` and the
+        normal as given, whichever way it faces (GL).
+    front_facing : (...) bool array_like, optional
+        Which points belong to front-facing primitives; default all True.
+    clamp : bool, default True
+        Clamp RGBA to [0, 1] as GL clamps vertex colours (``GL_CLAMP_VERTEX_COLOR``
+        true, the default). False returns the raw sum.
+    specular_method, attenuation_method, spot_method : str
+        Model variants (see :func:`light_terms`); the defaults are OpenGL's.
+    visibility : sequence of (...) float array_like, optional
+        One factor per light in [0, 1] (shadow rays), multiplying that light's diffuse and
+        specular terms (not its ambient term). Not part of GL; default 1.
+
+    Returns
+    -------
+    (..., 4) ndarray
+        Linear RGBA. dtype: float32 if ``points`` and ``normals`` are float32, else float64.
+
+    Notes
+    -----
+    OpenGL 2.1 spec §2.14.1 (Lighting Operation), the colour equation, term by term::
+
+        c = e_cm                                    emission            (GL_EMISSION)
+          + a_cm * a_cs                             global ambient      (GL_AMBIENT x
+                                                                          GL_LIGHT_MODEL_AMBIENT)
+          + Σ_i (att_i)(spot_i) [ a_cm * a_cli      light ambient       (GL_AMBIENT x GL_AMBIENT)
+                                + (n ⊙ VP_pli) d_cm * d_cli          diffuse (Lambert)
+                                + f_i (n ⊙ ĥ_i)^{s_rm} s_cm * s_cli ] specular (Blinn-Phong)
+
+    with ``u ⊙ v = max(u·v, 0)``, ``VP_pli`` the unit vector from the vertex to light i
+    (``L``), ``ĥ_i = normalize(VP_pli + VP_e)`` (``VP_e = (0, 0, 1)`` unless local viewer),
+    ``f_i = 1`` if ``n·VP_pli > 0`` else 0 (so ``0^0`` never lights a back face),
+    ``att_i = 1 / (k0i + k1i ||VP_pli|| + k2i ||VP_pli||²)`` for a positional light and 1
+    for a directional one, ``spot_i = (P_pliV ⊙ ŝ_dli)^{s_rli}`` inside the cone, 0
+    outside, 1 for cutoff 180 (see :func:`raylab.shading.models.spot_opengl`). The alpha
+    of ``c`` is the alpha of ``d_cm`` (the material's diffuse alpha). Each term is
+    evaluated by :func:`light_terms` and the functions of :mod:`raylab.shading.models`.
+
+    GL's defaults: ``GL_LIGHT_MODEL_AMBIENT = (0.2, 0.2, 0.2, 1)``, local viewer and
+    two-side false; material ambient ``(0.2, 0.2, 0.2, 1)``, diffuse ``(0.8, 0.8, 0.8, 1)``,
+    specular and emission ``(0, 0, 0, 1)``, shininess 0; ``GL_LIGHT0`` as in
+    :class:`GLLight`.
+
+    Not modelled: ``GL_COLOR_MATERIAL``, ``GL_SEPARATE_SPECULAR_COLOR`` (the secondary
+    colour), colour-index lighting. GL evaluates the equation per vertex; here it is
+    evaluated at whatever points are passed (vertices for Gouraud, hits for Phong).
+
+    References
+    ----------
+    Segal & Akeley, *The OpenGL Graphics System: A Specification*, version 2.1 (2006),
+    §2.14.1 and table 2.11; the course, "Éclairage selon OpenGL".
+
+    Examples
+    --------
+    >>> rgba = opengl_lighting([0.0, 0.0, -5.0], [0.0, 0.0, 1.0], [GLLight()], GLMaterial())
+    >>> rgba.round(6).tolist()
+    [0.84, 0.84, 0.84, 1.0]
+    """
+    dtype = _float_dtype(points, normals)
+    p = np.asarray(points, dtype=dtype)
+    n = np.asarray(normals, dtype=dtype)
+    shape = np.broadcast_shapes(p.shape, n.shape)
+    back = front if back is None else back
+
+    if front_facing is None:
+        use_back = None
+    else:
+        use_back = ~np.broadcast_to(np.asarray(front_facing, dtype=bool), shape[:-1])
+    if two_side and use_back is not None:
+        n = np.where(use_back[..., None], -n, n)
+        mat = _material_arrays(front, back, use_back, dtype)
+    else:
+        mat = _material_arrays(front, front, None, dtype)
+
+    if local_viewer:
+        wo, _ = _normalize(-p)
+    else:
+        wo = np.asarray((0.0, 0.0, 1.0), dtype=dtype)
+
+    if visibility is not None and len(visibility) != len(lights):
+        raise ValueError(f"visibility has {len(visibility)} entries for {len(lights)} lights")
+
+    a_cs = np.asarray(model_ambient, dtype=dtype)[:3]
+    rgb = mat.emission[..., :3] + ambient(mat.ambient[..., :3], a_cs)
+    rgb = np.broadcast_to(rgb, shape).copy()
+    for i, light in enumerate(lights):  # loop over lights, not over points
+        amb, diff, spec = _light_terms(p, n, wo, light, mat, specular_method, attenuation_method, spot_method)
+        direct = diff + spec
+        if visibility is not None:
+            v = np.asarray(visibility[i], dtype=dtype)[..., None]
+            direct = _term(np.broadcast_to(v, direct.shape), direct)
+        with np.errstate(over="ignore"):
+            rgb += amb + direct
+
+    alpha = np.broadcast_to(mat.diffuse[..., 3], shape[:-1])[..., None]
+    rgba = np.concatenate([rgb, alpha.astype(dtype)], axis=-1)
+    if clamp:
+        rgba = np.clip(rgba, dtype.type(0), dtype.type(1))
+    return rgba
