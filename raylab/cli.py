@@ -127,6 +127,9 @@ def main(argv=None) -> int:
     except KeyboardInterrupt:
         print("raylab: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # e.g. `raylab materials | head`
+        sys.stderr.close()
+        return 0
 
 
 if __name__ == "__main__":  # pragma: no cover
