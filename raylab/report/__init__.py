@@ -1,0 +1,271 @@
+"""Reports derived from a run folder's files alone: ``report.html`` plus figures as PNG.
+
+A run folder (written by :mod:`raylab.experiment`) holds ``config.resolved.json``,
+``provenance.json``, ``table.json`` and per variant ``<stem>.png`` and
+``<stem>.error.png``. :func:`write_report` reads those files only (never the configs or
+the renderer), so a report can be rebuilt at any time with ``raylab report RUN_DIR``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from raylab.report import figures as _figures
+from raylab.report import html as _html
+
+__all__ = ["error_metric", "find_runs", "write_index", "write_report"]
+
+#: Error metric for the error-against-time plot, in order of preference.
+PREFERRED_ERROR_METRICS = ("flip", "rmse")
+
+
+def _read_json(path: Path) -> Any:
+    return json.loads(path.read_text(encoding="utf-8"))
+
+
+def _float(value: Any) -> float:
+    """Table value -> float; non-finite values are stored as the strings 'inf', '-inf', 'nan'."""
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        return math.nan
+
+
+def _fmt(value: Any) -> str:
+    if isinstance(value, bool):
+        return "yes" if value else ""
+    if isinstance(value, (int, np.integer)):
+        return str(int(value))
+    if isinstance(value, float):
+        return f"{value:.4g}"
+    return str(value)
+
+
+def error_metric(table: dict[str, Any]) -> str | None:
+    """The metric drawn against time: ``flip`` if measured, else ``rmse``, else any lower-is-better one.
+
+    Parameters
+    ----------
+    table : dict
+        Contents of ``table.json``.
+
+    Returns
+    -------
+    str or None
+        None when every measured metric is higher-is-better (PSNR only).
+    """
+    measured = list(table.get("metrics", []))
+    for name in PREFERRED_ERROR_METRICS:
+        if name in measured:
+            return name
+    lower = table.get("lower_is_better", {})
+    return next((m for m in measured if lower.get(m, True)), None)
+
+
+def find_runs(root: str | os.PathLike) -> list[Path]:
+    """Run folders at or below ``root`` (folders holding ``config.resolved.json`` and ``table.json``).
+
+    Parameters
+    ----------
+    root : path-like
+
+    Returns
+    -------
+    list of pathlib.Path
+        Sorted; ``[root]`` if ``root`` itself is a run folder.
+    """
+    root = Path(root)
+    if (root / "config.resolved.json").is_file() and (root / "table.json").is_file():
+        return [root]
+    return sorted(p.parent for p in root.rglob("config.resolved.json") if (p.parent / "table.json").is_file())
+
+
+def write_report(run_dir: str | os.PathLike) -> Path:
+    """Write ``report.html`` and ``figures/{pareto,grid,table,stages}.png`` of one run folder.
+
+    Parameters
+    ----------
+    run_dir : path-like
+        A run folder of :func:`raylab.experiment.run_experiment`.
+
+    Returns
+    -------
+    pathlib.Path
+        The HTML file. It embeds every image as a base64 data URI and opens offline.
+
+    Notes
+    -----
+    The Pareto front is the set of variants not dominated in (median time, error), lower
+    being better for both; the error is FLIP's mean if measured, else RMSE (see
+    :func:`error_metric`). Every name and value taken from the run files is HTML-escaped.
+    """
+    from raylab import output
+
+    run_dir = Path(run_dir)
+    table = _read_json(run_dir / "table.json")
+    provenance = _read_json(run_dir / "provenance.json")
+    resolved = _read_json(run_dir / "config.resolved.json")
+    rows = table["rows"]
+    metric_names = list(table["metrics"])
+    name = str(table.get("experiment", run_dir.parent.name))
+    question = str(table.get("question", ""))
+    reference = table.get("reference")
+    figures_dir = run_dir / "figures"
+    figures_dir.mkdir(exist_ok=True)
+
+    names = [str(r["variant"]) for r in rows]
+    times = np.array([_float(r["seconds_median"]) for r in rows])
+    err_name = error_metric(table)
+    errors = np.array([_float(r[err_name]) for r in rows]) if err_name else np.full(len(rows), np.nan)
+    front = _figures.pareto_front(times, errors) if err_name else np.zeros(len(rows), bool)
+
+    stage_cols = sorted({k for r in rows for k in r if k.startswith("seconds.")})
+    ray_cols = sorted({k for r in rows for k in r if k.startswith("rays.")})
+    columns = ["variant", *metric_names, "seconds_median", *stage_cols, *ray_cols, "pareto"]
+    body = [
+        [_fmt(r.get(c, "")) for c in columns[:-1]] + ["yes" if front[i] else ""]
+        for i, r in enumerate(rows)
+    ]
+    classes = [" ".join(c for c, on in (("reference", r["variant"] == reference), ("pareto", front[i])) if on)
+               for i, r in enumerate(rows)]
+
+    png = {r["stem"]: (run_dir / f"{r['stem']}.png").read_bytes() for r in rows}
+    err_png = {r["stem"]: (run_dir / f"{r['stem']}.error.png").read_bytes() for r in rows}
+    captions, short = [], []
+    for i, r in enumerate(rows):
+        bits = [f"{m} = {_fmt(_float(r[m]))}" for m in metric_names]
+        bits.append(f"{_fmt(times[i])} s")
+        brief = ([f"{err_name} = {_fmt(errors[i])}"] if err_name else []) + [f"{_fmt(times[i])} s"]
+        if r["variant"] == reference:
+            bits.insert(0, "reference")
+            brief.insert(0, "reference")
+        captions.append(", ".join(bits))
+        short.append(", ".join(brief))
+
+    exp = resolved.get("experiment", {})
+    figure_list: list[tuple[str, str, bytes]] = []
+    if err_name:
+        pareto = _figures.pareto_png(names, times, errors, error_label=err_name, reference=reference,
+                                     title=name)
+        output.write_bytes(figures_dir / "pareto.png", pareto)
+        figure_list.append((f"{err_name} against median render time; red: Pareto front", "figures/pareto.png",
+                            pareto))
+    grid = _figures.image_grid_png(
+        names,
+        [_figures.read_png(run_dir / f"{r['stem']}.png") for r in rows],
+        [_figures.read_png(run_dir / f"{r['stem']}.error.png") for r in rows],
+        captions=short,
+    )
+    output.write_bytes(figures_dir / "grid.png", grid)
+    n_fig_cols = 1 + len(metric_names) + 1
+    table_fig = _figures.table_png(
+        [*columns[:n_fig_cols], "pareto"], [[*row[:n_fig_cols], row[-1]] for row in body], title=name
+    )
+    output.write_bytes(figures_dir / "table.png", table_fig)
+    stage_names = [c.removeprefix("seconds.") for c in stage_cols if c != "seconds.total"]
+    stages_fig = None
+    if stage_names:
+        stage_values = np.array([[_float(r.get(f"seconds.{s}", 0.0)) for s in stage_names] for r in rows])
+        stages_fig = _figures.stage_times_png(names, stage_names, np.nan_to_num(stage_values), title=name)
+        output.write_bytes(figures_dir / "stages.png", stages_fig)
+
+    packages = provenance.get("packages", {})
+    prov = {
+        "run id": run_dir.name,
+        "config hash": provenance.get("config_hash", ""),
+        "git commit": provenance.get("git_commit", ""),
+        "created": provenance.get("created_at", ""),
+        "machine": f"{provenance.get('machine', {}).get('cpu_count', '?')} cores, "
+                   f"{provenance.get('platform', '')}",
+        "threads": provenance.get("threads", resolved.get("threads", "")),
+        "python": provenance.get("python", ""),
+        "packages": ", ".join(f"{k} {v}" for k, v in sorted(packages.items())),
+        "timing": f"median of {exp.get('repeats', '?')} renders after {exp.get('warmup', '?')} warm-up",
+        "experiment file": provenance.get("experiment_file", ""),
+        "scene file": provenance.get("scene_file", ""),
+    }
+    notes = [
+        f"Reference: {reference}. Metrics in linear RGB against the reference "
+        f"(PSNR data range {exp.get('data_range', '?')}); CIEDE2000 and FLIP on the images clipped to "
+        "[0, 1] as an sRGB display shows them. Error maps: FLIP per pixel, magma colour map, 0 (black) "
+        "to 1 (white).",
+    ]
+    if err_name:
+        notes.append(f"Pareto front: variants that no other variant beats in both median time and {err_name}.")
+    cards = [
+        {"name": r["variant"], "file": f"{r['stem']}.png", "png": png[r["stem"]],
+         "error_file": f"{r['stem']}.error.png", "error_png": err_png[r["stem"]], "caption": captions[i]}
+        for i, r in enumerate(rows)
+    ]
+    figure_list.append(("variants (top) and FLIP error maps (below)", "figures/grid.png", grid))
+    for i, entry in enumerate(exp.get("analysis", [])):
+        if isinstance(entry, dict) and entry.get("type") == "scanline_profile":
+            png_bytes, caption = _scanline_figure(run_dir, resolved, entry, reference, name)
+            fname = f"figures/scanline_profile_{i}.png"
+            output.write_bytes(run_dir / fname, png_bytes)
+            figure_list.append((caption, fname, png_bytes))
+    if stages_fig is not None:
+        figure_list.append(("median seconds per render stage", "figures/stages.png", stages_fig))
+    figure_list.append(("results table", "figures/table.png", table_fig))
+    page = _html.report_html(
+        title=name, question=question, provenance={k: str(v) for k, v in prov.items()},
+        table=_html.table_html(columns, body, row_classes=classes), cards=cards,
+        figures=figure_list, notes=notes,
+    )
+    return output.write_text(run_dir / "report.html", page)
+
+
+def _scanline_figure(run_dir: Path, resolved: dict, entry: dict, reference, title: str) -> tuple[bytes, str]:
+    """The ``scanline_profile`` analysis from the variants' stored linear images."""
+    from raylab.analysis import scanline_profile
+
+    stems = {v["name"]: v["stem"] for v in resolved["variants"]}
+    series, row = [], 0
+    for vname in entry["variants"]:
+        image = np.load(run_dir / f"{stems[vname]}.npy", allow_pickle=False)
+        row = min(image.shape[0] - 1, math.floor(entry["row_fraction"] * image.shape[0]))  # 0.5 -> H // 2
+        x, intensity, derivative = scanline_profile(image, row, channel=entry["channel"])
+        series.append((vname, x, intensity, derivative))
+    png_bytes = _figures.scanline_png(series, row=row, channel=entry["channel"], reference=reference, title=title)
+    caption = (f"scanline profile of row {row} ({entry['channel']}, linear) and its derivative: "
+               "Gouraud's Mach bands show as jumps of the derivative at facet edges")
+    return png_bytes, caption
+
+
+def write_index(root: str | os.PathLike, run_dirs) -> Path:
+    """Write ``root/index.html`` linking the reports of ``run_dirs`` (relative links).
+
+    Parameters
+    ----------
+    root : path-like
+        Folder of the index; every run folder should lie below it.
+    run_dirs : iterable of path-like
+        Run folders with a ``report.html``.
+
+    Returns
+    -------
+    pathlib.Path
+        The index file.
+    """
+    from raylab import output
+
+    root = Path(root)
+    entries = []
+    for run_dir in run_dirs:
+        run_dir = Path(run_dir)
+        table = _read_json(run_dir / "table.json")
+        try:
+            created = _read_json(run_dir / "provenance.json").get("created_at", "")
+        except (OSError, ValueError):
+            created = ""
+        href = os.path.relpath(run_dir / "report.html", root).replace(os.sep, "/")
+        entries.append({"name": table.get("experiment", run_dir.parent.name), "question": table.get("question", ""),
+                        "href": href, "run_id": run_dir.name, "created": created})
+    root.mkdir(parents=True, exist_ok=True)
+    return output.write_text(root / "index.html", _html.index_html(entries))

@@ -1,0 +1,372 @@
+"""Tests of raylab.experiment: config validation, the runner on the real renderer, resumption."""
+
+import argparse
+import json
+import textwrap
+
+import numpy as np
+import pytest
+
+from raylab import experiment as ex
+from raylab.errors import ConfigError
+from raylab.render import render as real_render
+
+SCENE = """
+[scene]
+background = [0.1, 0.1, 0.1]
+[scene.camera]
+position = [0, 0, 4]
+look_at = [0, 0, 0]
+width = 16
+height = 12
+fov_deg = 40
+[[scene.lights]]
+position = [2, 2, 4]
+[[scene.objects]]
+name = "ball"
+shape = { type = "sphere", subdivisions = 1 }
+"""
+
+VARIANTS = """
+[variants.flat]
+"objects[0].shading" = "flat"
+[variants.exact]
+"objects[0].shading" = "exact"
+[variants.gouraud]
+"objects[0].shading" = "gouraud"
+"""
+
+
+def _write(tmp_path, body, name="tiny.toml", *, repeats=2, extra=""):
+    text = textwrap.dedent(f"""
+        [experiment]
+        name = "tiny"
+        question = "How far are flat and Gouraud from exact normals?"
+        reference = "exact"
+        repeats = {repeats}
+        warmup = 1
+        metrics = ["rmse", "psnr", "flip"]
+        {extra}
+    """) + SCENE + body
+    path = tmp_path / name
+    path.write_text(text, encoding="utf-8")
+    return path
+
+
+class CountingRender:
+    """The real renderer, counting calls; raises KeyboardInterrupt at call number ``interrupt_at``."""
+
+    def __init__(self, interrupt_at=None):
+        self.calls = 0
+        self.interrupt_at = interrupt_at
+
+    def __call__(self, scene, *, threads=None):
+        self.calls += 1
+        if self.interrupt_at is not None and self.calls == self.interrupt_at:
+            raise KeyboardInterrupt
+        return real_render(scene, threads=threads)
+
+
+def _table(run_dir):
+    return json.loads((run_dir / "table.json").read_text())
+
+
+# ----------------------------------------------------------------------------- key paths
+
+
+def test_parse_key_path():
+    assert ex.parse_key_path("objects[0].shape.subdivisions") == ["objects", 0, "shape", "subdivisions"]
+    assert ex.parse_key_path("camera.width") == ["camera", "width"]
+    for bad in ["", "objects[x]", "a..b", "objects[0]x", "[0]"]:
+        with pytest.raises(ValueError):
+            ex.parse_key_path(bad)
+
+
+def test_apply_override_sets_creates_and_refuses():
+    data = {"objects": [{"shape": {"type": "sphere"}}], "camera": {"width": 4}}
+    ex.apply_override(data, "objects[0].shape.subdivisions", 3)
+    ex.apply_override(data, "render.spp", 4)  # missing table created
+    ex.apply_override(data, "camera.width", 8)
+    assert data == {"objects": [{"shape": {"type": "sphere", "subdivisions": 3}}],
+                    "camera": {"width": 8}, "render": {"spp": 4}}
+    with pytest.raises(ValueError, match="out of range"):
+        ex.apply_override(data, "objects[1].shading", "flat")
+    with pytest.raises(ValueError, match="not a table"):
+        ex.apply_override(data, "camera.width.x", 1)
+    value = {"k": [1, 2]}
+    ex.apply_override(data, "objects[0].material", value)
+    value["k"].append(3)  # the override is a copy
+    assert data["objects"][0]["material"] == {"k": [1, 2]}
+
+
+# ----------------------------------------------------------------------------- loading
+
+
+def test_load_orders_reference_first_and_builds_grid_names(tmp_path):
+    path = _write(tmp_path, VARIANTS + textwrap.dedent("""
+        [grid]
+        "objects[0].shading" = ["phong", "gouraud"]
+        "objects[0].shape.subdivisions" = [0, 2]
+    """))
+    e = ex.load_experiment(path)
+    names = [v.name for v in e.variants]
+    assert names == ["exact", "flat", "gouraud", "shading=phong,subdivisions=0", "shading=phong,subdivisions=2",
+                     "shading=gouraud,subdivisions=0", "shading=gouraud,subdivisions=2"]
+    grid_variant = e.variants[-1]
+    assert grid_variant.scene_data["objects"][0]["shading"] == "gouraud"
+    assert grid_variant.scene_data["objects"][0]["shape"] == {"type": "sphere", "subdivisions": 2}
+    # Overrides do not leak between variants: each starts from the base scene.
+    shadings = [v.scene_data["objects"][0]["shading"] for v in e.variants]
+    assert shadings == ["exact", "flat", "gouraud", "phong", "phong", "gouraud", "gouraud"]
+    assert [v.scene_data["objects"][0]["shape"].get("subdivisions") for v in e.variants] == [1, 1, 1, 0, 2, 0, 2]
+
+
+def test_full_scales_the_camera(tmp_path):
+    path = _write(tmp_path, VARIANTS, extra="full_scale = 3")
+    small = ex.load_experiment(path)
+    full = ex.load_experiment(path, full=True)
+    assert full.variants[0].scene_data["camera"]["width"] == 48
+    assert full.variants[0].scene_data["camera"]["height"] == 36
+    assert small.variants[0].scene_data["camera"]["width"] == 16
+    assert ex.config_hash(full.resolved(1)) != ex.config_hash(small.resolved(1))
+
+
+def test_hash_is_stable_and_keyed_on_everything(tmp_path):
+    path = _write(tmp_path, VARIANTS)
+    h = ex.config_hash(ex.load_experiment(path).resolved(2))
+    assert h == ex.config_hash(ex.load_experiment(path).resolved(2))
+    assert len(h) == 64
+    assert h != ex.config_hash(ex.load_experiment(path).resolved(1))  # timing depends on threads
+    edited = _write(tmp_path, VARIANTS.replace('"flat"', '"phong"'), name="edited.toml")
+    assert h != ex.config_hash(ex.load_experiment(edited).resolved(2))
+
+
+@pytest.mark.parametrize(
+    "extra, body, key_path, value",
+    [
+        ("repeet = 3", VARIANTS, "experiment.repeet", "3"),
+        ("", VARIANTS + '[bogus]\nx = 1\n', "bogus", "{'x': 1}"),
+        ("", VARIANTS.replace('[variants.exact]', '[variants.exakt]'), "experiment.reference", "'exact'"),
+        ("", VARIANTS + '[variants.far]\n"objects[3].shading" = "flat"\n', "variants.far.objects[3].shading",
+         "'flat'"),
+        ("", VARIANTS + '[grid]\n"objects[0].shading" = []\n', 'grid.objects[0].shading', "[]"),
+    ],
+)
+def test_config_errors_name_key_path_and_value(tmp_path, extra, body, key_path, value):
+    path = _write(tmp_path, body, extra=extra)
+    with pytest.raises(ConfigError) as info:
+        ex.run_experiment(path, results_root=tmp_path / "results", progress=False)
+    message = str(info.value)
+    assert "\n" not in message
+    assert str(path) in message
+    assert f"{key_path} = {value}" in message
+    assert not (tmp_path / "results").exists()
+
+
+def test_bad_experiment_values(tmp_path):
+    for extra, key in [("metrics_x = 1", "experiment.metrics_x")]:
+        with pytest.raises(ConfigError, match=key):
+            ex.load_experiment(_write(tmp_path, VARIANTS, extra=extra))
+    text = _write(tmp_path, VARIANTS).read_text()
+    for old, new, key in [
+        ("repeats = 2", "repeats = 0", "experiment.repeats = 0"),
+        ("repeats = 2", "repeats = true", "experiment.repeats = True"),
+        ('metrics = ["rmse", "psnr", "flip"]', 'metrics = ["rmse", "ssim"]', "experiment.metrics[1] = 'ssim'"),
+        ('name = "tiny"', 'name = "../up"', "experiment.name = '../up'"),
+    ]:
+        path = tmp_path / "bad.toml"
+        path.write_text(text.replace(old, new))
+        with pytest.raises(ConfigError) as info:
+            ex.load_experiment(path)
+        assert key in str(info.value)
+
+
+def test_scene_error_from_a_variant_names_the_variant(tmp_path):
+    path = _write(tmp_path, VARIANTS + '[variants.wrong]\n"objects[0].shading" = "gouraudd"\n')
+    with pytest.raises(ConfigError) as info:
+        ex.load_experiment(path)
+    message = str(info.value)
+    assert "variant 'wrong'" in message
+    assert "objects[0].shading = 'gouraudd'" in message
+
+
+def test_scene_path_relative_to_the_experiment(tmp_path):
+    (tmp_path / "scenes").mkdir()
+    scene = SCENE.replace("[scene]", "").replace("[scene.", "[").replace("[[scene.", "[[")
+    (tmp_path / "scenes" / "ball.toml").write_text(scene)
+    (tmp_path / "exps").mkdir()
+    path = tmp_path / "exps" / "e.toml"
+    path.write_text(textwrap.dedent("""
+        [experiment]
+        name = "rel"
+        question = "q"
+        scene = "../scenes/ball.toml"
+        reference = "exact"
+    """) + VARIANTS)
+    e = ex.load_experiment(path)
+    assert e.variants[0].scene_data["camera"]["width"] == 16
+    # Both a path and an inline scene: an error.
+    path.write_text(path.read_text() + SCENE)
+    with pytest.raises(ConfigError, match="experiment.scene"):
+        ex.load_experiment(path)
+
+
+# ----------------------------------------------------------------------------- running
+
+
+def test_runner_on_tiny_experiment(tmp_path):
+    path = _write(tmp_path, VARIANTS, repeats=2)
+    counter = CountingRender()
+    run_dir = ex.run_experiment(path, results_root=tmp_path / "results", progress=False, threads=1,
+                                render_fn=counter)
+    assert counter.calls == 3 * (1 + 2)  # three variants, one warm-up and two timed renders each
+    assert run_dir.parent == tmp_path / "results" / "tiny"
+    sha = (run_dir / "config.sha256").read_text().strip()
+    assert run_dir.name == sha[:12]
+    resolved = json.loads((run_dir / "config.resolved.json").read_text())
+    assert ex.config_hash(resolved) == sha
+    prov = json.loads((run_dir / "provenance.json").read_text())
+    assert prov["machine"]["cpu_count"] >= 1 and prov["packages"]["numpy"] == np.__version__
+
+    rows = _table(run_dir)["rows"]
+    assert [r["variant"] for r in rows] == ["exact", "flat", "gouraud"]
+    for row in rows:
+        stats = json.loads((run_dir / f"{row['stem']}.stats.json").read_text())
+        walls = stats["timing"]["wall_seconds"]
+        assert len(walls) == 2 and all(w > 0 for w in walls)
+        assert row["seconds_median"] == pytest.approx(float(np.median(walls)))
+        assert row["seconds_median"] > 0
+        assert stats["render"]["rays"]["primary"] == 16 * 12  # one ray per pixel, spp = 1
+        image = np.load(run_dir / f"{row['stem']}.npy")
+        assert image.shape == (12, 16, 3) and image.dtype == np.float32
+        for suffix in (".png", ".error.png", ".error.npy", ".done.json"):
+            assert (run_dir / f"{row['stem']}{suffix}").is_file()
+    ref, flat = rows[0], rows[1]
+    assert ref["rmse"] == 0.0 and ref["psnr"] == "inf" and ref["flip"] == 0.0
+    # The table's metric equals the metric recomputed from the stored linear images.
+    expected = float(np.sqrt(np.mean((np.load(run_dir / "flat.npy").astype(np.float64)
+                                      - np.load(run_dir / "exact.npy")) ** 2)))
+    assert flat["rmse"] == pytest.approx(expected, rel=1e-6)
+    assert flat["rmse"] > 0  # a faceted sphere differs from the exact one
+    csv_lines = (run_dir / "table.csv").read_text().splitlines()
+    assert len(csv_lines) == 1 + 3 and csv_lines[0].startswith("variant,")
+
+    page = (run_dir / "report.html").read_text()
+    import base64
+
+    for row in rows:
+        for suffix in (".png", ".error.png"):
+            encoded = base64.b64encode((run_dir / f"{row['stem']}{suffix}").read_bytes()).decode()
+            assert encoded in page
+    assert (run_dir / "figures" / "pareto.png").is_file()
+
+
+def test_resume_after_interrupt_does_not_rerender(tmp_path):
+    path = _write(tmp_path, VARIANTS, repeats=2)
+    results = tmp_path / "results"
+    per_variant = 1 + 2
+    # Interrupted at the first render of the second variant.
+    with pytest.raises(KeyboardInterrupt):
+        ex.run_experiment(path, results_root=results, progress=False, threads=1,
+                          render_fn=CountingRender(interrupt_at=per_variant + 1))
+    (run_dir,) = list((results / "tiny").iterdir())
+    assert (run_dir / "exact.done.json").is_file()
+    assert not (run_dir / "flat.done.json").exists()
+    assert not (run_dir / "table.json").exists()
+    marker_before = (run_dir / "exact.done.json").read_text()
+    npy_mtime = (run_dir / "exact.npy").stat().st_mtime_ns
+
+    counter = CountingRender()
+    again = ex.run_experiment(path, results_root=results, progress=False, threads=1, render_fn=counter)
+    assert again == run_dir
+    assert counter.calls == 2 * per_variant  # only flat and gouraud were rendered
+    assert (run_dir / "exact.done.json").read_text() == marker_before
+    assert (run_dir / "exact.npy").stat().st_mtime_ns == npy_mtime
+    rows = _table(run_dir)["rows"]
+    assert [r["variant"] for r in rows] == ["exact", "flat", "gouraud"]
+    assert rows[1]["rmse"] > 0
+
+    # A third run renders nothing.
+    counter = CountingRender()
+    ex.run_experiment(path, results_root=results, progress=False, threads=1, render_fn=counter, report=False)
+    assert counter.calls == 0
+
+
+def test_marker_of_another_config_is_not_trusted(tmp_path):
+    path = _write(tmp_path, VARIANTS, repeats=1)
+    results = tmp_path / "results"
+    run_dir = ex.run_experiment(path, results_root=results, progress=False, threads=1, report=False)
+    marker = json.loads((run_dir / "flat.done.json").read_text())
+    marker["config_hash"] = "0" * 64
+    (run_dir / "flat.done.json").write_text(json.dumps(marker))
+    (run_dir / "gouraud.npy").unlink()  # a listed file missing: the marker is invalid too
+    counter = CountingRender()
+    ex.run_experiment(path, results_root=results, progress=False, threads=1, render_fn=counter, report=False)
+    assert counter.calls == 2 * (1 + 1)
+
+
+def test_edited_config_gets_a_new_folder(tmp_path):
+    path = _write(tmp_path, VARIANTS, repeats=1)
+    results = tmp_path / "results"
+    first = ex.run_experiment(path, results_root=results, progress=False, threads=1, report=False)
+    first_files = sorted(p.name for p in first.iterdir())
+    first_table = (first / "table.json").read_text()
+    path.write_text(path.read_text().replace('[variants.gouraud]\n"objects[0].shading" = "gouraud"',
+                                             '[variants.phong]\n"objects[0].shading" = "phong"'))
+    counter = CountingRender()
+    second = ex.run_experiment(path, results_root=results, progress=False, threads=1, render_fn=counter,
+                               report=False)
+    assert second != first and second.parent == first.parent
+    assert counter.calls == 3 * 2  # everything rendered again in the new folder
+    assert [r["variant"] for r in _table(second)["rows"]] == ["exact", "flat", "phong"]
+    assert not (second / "gouraud.png").exists()
+    assert sorted(p.name for p in first.iterdir()) == first_files  # old run untouched
+    assert (first / "table.json").read_text() == first_table
+
+
+def test_cli_glue_runs_and_reports(tmp_path, capsys, monkeypatch):
+    exps = tmp_path / "configs" / "experiments"
+    exps.mkdir(parents=True)
+    _write(exps, VARIANTS, name="a.toml", repeats=1)
+    (exps / "b.toml").write_text((exps / "a.toml").read_text().replace('name = "tiny"', 'name = "tiny2"'))
+    monkeypatch.chdir(tmp_path)
+    parser = argparse.ArgumentParser()
+    ex.add_run_arguments(parser)
+    args = parser.parse_args(["--no-progress", "--threads", "1"])
+    assert ex.run_command(args) == 0
+    out = capsys.readouterr().out
+    assert "tiny:" in out and "tiny2:" in out and "report.html" in out
+    assert (tmp_path / "results" / "index.html").is_file()
+
+    parser = argparse.ArgumentParser()
+    ex.add_report_arguments(parser)
+    assert ex.report_command(parser.parse_args([str(tmp_path / "results")])) == 0
+    assert ex.report_command(parser.parse_args([str(tmp_path / "nothing")])) == 2
+
+
+def test_suite_validates_every_config_before_rendering(tmp_path):
+    good = _write(tmp_path, VARIANTS, name="good.toml")
+    bad = _write(tmp_path, VARIANTS, name="bad.toml", extra="typo = 1")
+    counter = CountingRender()
+    with pytest.raises(ConfigError, match="experiment.typo"):
+        ex.run_suite([good, bad], results_root=tmp_path / "results", progress=False, render_fn=counter)
+    assert counter.calls == 0
+
+
+def test_analysis_entries_are_validated(tmp_path):
+    e = ex.load_experiment(_write(tmp_path, VARIANTS, extra='analysis = ["scanline_profile"]'))
+    assert e.analysis == ({"type": "scanline_profile", "row_fraction": 0.5, "variants": ["flat", "exact", "gouraud"],
+                           "channel": "luminance"},)
+    e = ex.load_experiment(_write(tmp_path, VARIANTS, extra=(
+        'analysis = [{ type = "scanline_profile", row_fraction = 0.25, variants = ["flat"], channel = "g" }]')))
+    assert e.analysis[0]["row_fraction"] == 0.25 and e.analysis[0]["variants"] == ["flat"]
+    for extra, key in [
+        ('analysis = ["histogram"]', "experiment.analysis[0] = 'histogram'"),
+        ('analysis = [{ type = "scanline_profile", row = 3 }]', "experiment.analysis[0].row = 3"),
+        ('analysis = [{ type = "scanline_profile", row_fraction = 1.5 }]', "experiment.analysis[0].row_fraction"),
+        ('analysis = [{ type = "scanline_profile", variants = ["nope"] }]',
+         "experiment.analysis[0].variants[0] = 'nope'"),
+    ]:
+        with pytest.raises(ConfigError) as info:
+            ex.load_experiment(_write(tmp_path, VARIANTS, extra=extra))
+        assert key in str(info.value)

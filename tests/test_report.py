@@ -1,0 +1,172 @@
+"""Tests of raylab.report: Pareto front, escaping, self-contained HTML built from run files only."""
+
+import base64
+import io
+import json
+import re
+import shutil
+import textwrap
+from types import SimpleNamespace
+
+import matplotlib
+import numpy as np
+import pytest
+from PIL import Image
+
+from raylab import experiment as ex
+from raylab import report
+from raylab.report import figures
+
+SCRIPT_NAME = "<script>alert(1)</script>"
+
+
+def _stub_render(scene, *, threads=None):
+    """A deterministic stand-in for the renderer: brightness set by the first object's shading."""
+    level = {"exact": 0.5, "flat": 0.3, "gouraud": 0.45, "phong": 0.48}[scene.objects[0].shading]
+    h, w = scene.camera.height, scene.camera.width
+    ramp = np.linspace(0.0, 1.0, w, dtype=np.float32)[None, :, None]
+    image = np.broadcast_to(level * ramp, (h, w, 3)).astype(np.float32)
+    stats = {"rays": {"primary": h * w, "shadow": 0}, "seconds": {"primary": 1e-4, "shading": 2e-4, "total": 3e-4}}
+    return SimpleNamespace(image=image, stats=stats)
+
+
+def _experiment(tmp_path, *, name="tiny", question="Is 3 < 4 & 5 > 2?", metrics='["rmse", "flip"]'):
+    path = tmp_path / f"{name}.toml"
+    path.write_text(textwrap.dedent(f"""
+        [experiment]
+        name = "{name}"
+        question = "{question}"
+        reference = "exact"
+        repeats = 1
+        warmup = 0
+        metrics = {metrics}
+        [scene.camera]
+        width = 8
+        height = 6
+        [[scene.lights]]
+        position = [2, 2, 4]
+        [[scene.objects]]
+        shape = {{ type = "sphere", subdivisions = 0 }}
+        [variants.exact]
+        "objects[0].shading" = "exact"
+        [variants."{SCRIPT_NAME}"]
+        "objects[0].shading" = "flat"
+        [variants.gouraud]
+        "objects[0].shading" = "gouraud"
+    """))
+    return path
+
+
+def _run(tmp_path, **kw):
+    return ex.run_experiment(_experiment(tmp_path, **kw), results_root=tmp_path / "results", progress=False,
+                             threads=1, render_fn=_stub_render, report=False)
+
+
+def test_pareto_front_by_hand():
+    times = [1.0, 2.0, 3.0, 4.0, 2.0, 5.0, np.nan]
+    errors = [5.0, 3.0, 4.0, 1.0, 3.0, 1.0, 0.0]
+    # (3, 4) is beaten by (2, 3); (5, 1) by (4, 1); duplicates (2, 3) are both kept; NaN never on it.
+    expected = [True, True, False, True, True, False, False]
+    assert figures.pareto_front(times, errors).tolist() == expected
+    assert figures.pareto_front([1.0], [0.0]).tolist() == [True]
+
+
+def test_error_metric_preference():
+    assert report.error_metric({"metrics": ["rmse", "flip"]}) == "flip"
+    assert report.error_metric({"metrics": ["psnr", "rmse"]}) == "rmse"
+    assert report.error_metric({"metrics": ["psnr", "max_abs"], "lower_is_better": {"psnr": False}}) == "max_abs"
+    assert report.error_metric({"metrics": ["psnr"], "lower_is_better": {"psnr": False}}) is None
+
+
+def test_error_map_png_uses_the_colour_map_pixel_for_pixel():
+    emap = np.array([[0.0, 0.5], [1.0, 2.0]])
+    decoded = np.asarray(Image.open(io.BytesIO(figures.error_map_png(emap, vmax=1.0))).convert("RGB"))
+    magma = matplotlib.colormaps["magma"]
+    assert decoded.shape == (2, 2, 3)
+    np.testing.assert_array_equal(decoded[0, 0], magma(0.0, bytes=True)[:3])
+    np.testing.assert_array_equal(decoded[1, 0], magma(1.0, bytes=True)[:3])
+    np.testing.assert_array_equal(decoded[1, 1], decoded[1, 0])  # clipped above vmax
+
+
+def test_report_is_self_contained_and_references_every_image(tmp_path):
+    run_dir = _run(tmp_path)
+    page_path = report.write_report(run_dir)
+    assert page_path == run_dir / "report.html"
+    page = page_path.read_text(encoding="utf-8")
+    rows = json.loads((run_dir / "table.json").read_text())["rows"]
+    assert len(rows) == 3
+    for row in rows:
+        for suffix in (".png", ".error.png"):
+            encoded = base64.b64encode((run_dir / f"{row['stem']}{suffix}").read_bytes()).decode()
+            assert encoded in page
+    # Offline: no external resource is loaded.
+    assert not re.search(r'(src|href)="(?!data:)', page)
+    for fig in ("pareto", "grid", "table", "stages"):
+        data = (run_dir / "figures" / f"{fig}.png").read_bytes()
+        assert data.startswith(b"\x89PNG")
+        assert base64.b64encode(data).decode() in page
+    # The rows marked as Pareto-optimal are those of pareto_front over (median time, flip).
+    front = figures.pareto_front([r["seconds_median"] for r in rows], [r["flip"] for r in rows])
+    marked = re.findall(r'<tr class="([^"]*)"><td class="name">([^<]*)</td>', page)
+    assert [("pareto" in cls.split()) for cls, _ in marked] == front.tolist()
+    assert [("reference" in cls.split()) for cls, _ in marked] == [True, False, False]
+
+
+def test_report_escapes_user_strings(tmp_path):
+    run_dir = _run(tmp_path)
+    page = report.write_report(run_dir).read_text(encoding="utf-8")
+    assert "<script" not in page.lower()
+    assert "&lt;script&gt;alert(1)&lt;/script&gt;" in page
+    assert "Is 3 &lt; 4 &amp; 5 &gt; 2?" in page
+    assert "3 < 4" not in page
+
+
+def test_report_reads_only_the_run_folder(tmp_path):
+    run_dir = _run(tmp_path)
+    moved = tmp_path / "elsewhere" / "copy"
+    shutil.copytree(run_dir, moved)
+    shutil.rmtree(tmp_path / "results")
+    (tmp_path / "tiny.toml").unlink()  # the config is gone too
+    page = report.write_report(moved).read_text()
+    assert "gouraud" in page
+
+
+def test_report_without_flip_uses_rmse(tmp_path):
+    run_dir = _run(tmp_path, metrics='["psnr", "rmse"]')
+    page = report.write_report(run_dir).read_text()
+    assert "rmse against median render time" in page
+
+
+def test_index_over_several_runs(tmp_path):
+    a = _run(tmp_path, name="alpha")
+    b = _run(tmp_path, name="beta", question="<b>bold</b>?")
+    runs = report.find_runs(tmp_path / "results")
+    assert runs == sorted([a, b])
+    assert report.find_runs(a) == [a]
+    for run in runs:
+        report.write_report(run)
+    index = report.write_index(tmp_path / "results", runs).read_text()
+    assert 'href="alpha/' in index and 'href="beta/' in index
+    assert "&lt;b&gt;bold&lt;/b&gt;?" in index and "<b>" not in index
+
+
+@pytest.mark.parametrize("name", ["with $math$ and \\frac", "x" * 120])
+def test_figures_accept_awkward_names(name):
+    png = figures.pareto_png([name, "b"], [1.0, 2.0], [0.1, 0.0], error_label="flip", reference="b")
+    assert png.startswith(b"\x89PNG")
+    tile = np.zeros((4, 4, 3), np.uint8)
+    assert figures.image_grid_png([name], [tile], [tile], captions=[name]).startswith(b"\x89PNG")
+    assert figures.table_png(["variant"], [[name]]).startswith(b"\x89PNG")
+    assert figures.stage_times_png([name], ["a", "b"], [[1.0, 2.0]]).startswith(b"\x89PNG")
+
+
+def test_scanline_profile_analysis_figure(tmp_path):
+    path = _experiment(tmp_path)
+    path.write_text(path.read_text().replace(
+        "metrics = ", 'analysis = [{ type = "scanline_profile", variants = ["exact", "gouraud"] }]\nmetrics = '))
+    run_dir = ex.run_experiment(path, results_root=tmp_path / "results", progress=False, threads=1,
+                                render_fn=_stub_render)
+    data = (run_dir / "figures" / "scanline_profile_0.png").read_bytes()
+    page = (run_dir / "report.html").read_text()
+    assert base64.b64encode(data).decode() in page
+    assert "scanline profile of row 3" in page  # floor(0.5 * 6): the middle row, H // 2
