@@ -31,6 +31,7 @@ import numpy as np
 
 from raylab.plan import make_plan
 from raylab.scene.camera import camera_rays
+from raylab.shading.interpolation import exact_surface_points, phong_normals
 from raylab.trace import OFFSET_GAMMA, Tracer, offset_origins
 
 __all__ = ["Render", "render", "resolve_lights"]
@@ -351,16 +352,16 @@ def _shade_object(frame, obj, side, hits, directions, sel):
     shadows = [frame.plan.lights[li].shadows for li in frame.active]
     if obj.shading in ("phong", "exact"):
         if obj.shading == "phong":
-            tri = obj.faces[local_face]
-            u, v = hits.u[sel][:, None], hits.v[sel][:, None]
-            n = obj.vertex_normals
-            normals = _unit((1 - u - v) * n[tri[:, 0]] + u * n[tri[:, 1]] + v * n[tri[:, 2]])
-            bad = ~np.any(normals != 0, axis=1)
-            normals[bad] = obj.face_normals[local_face[bad]]
-        else:
+            normals = phong_normals(obj.vertex_normals, obj.faces[local_face], hits.u[sel], hits.v[sel],
+                                    obj.face_normals[local_face])
+            points = p
+        else:  # on the true primitive: the analytic point along the ray and its normal there
             p_obj = _transform_points(obj.object_from_world, p)
-            normals = _unit(obj.analytic.normal(p_obj) @ obj.normal_matrix.T)
-        base, direct = _lighting(frame, obj, side, p, sign * normals, frame.viewer(p, directions[sel]))
+            d_obj = directions[sel] @ obj.object_from_world[:3, :3].T
+            p_obj = exact_surface_points(obj.analytic, p_obj, d_obj)
+            points = _transform_points(np.linalg.inv(obj.object_from_world), p_obj)
+            normals = _unit(obj.analytic.normal(p_obj).astype(np.float64) @ obj.normal_matrix.T)
+        base, direct = _lighting(frame, obj, side, points, sign * normals, frame.viewer(points, directions[sel]))
     elif obj.shading == "gouraud":
         tri = obj.faces[local_face]
         base_v, direct_v = _cached_lighting(frame, obj, side, "vertex", np.unique(tri))

@@ -45,6 +45,11 @@ __all__ = [
 
 BACKENDS = ("auto", "packets", "embreex")
 
+#: Ray kinds cast with Embree's coherent flag (camera rays and shadow rays kept in image order);
+#: scattered batches (refraction, reflection) measure faster with the incoherent flag
+#: (benchmarks/bench_packets.py: 4.5 vs 2.1 Mrays/s on scattered shadow rays, 1 thread).
+COHERENT_KINDS = frozenset({"primary", "shadow", "transmission"})
+
 #: Relative error bound factor of a hit position (in units of the float32 epsilon 2⁻²⁴).
 OFFSET_GAMMA = 16.0 * 2.0**-24
 
@@ -215,13 +220,25 @@ class Tracer:
     # -- queries --------------------------------------------------------------------------
     @staticmethod
     def _as_rays(origins, directions, tfar):
+        """float32 C-contiguous rays; degenerate rays (zero or non-finite direction, non-finite
+        origin, ``tfar <= 0`` or NaN) get ``tfar = 0`` and a harmless direction, so they reach no
+        surface (Embree never sees a NaN) and report a miss / no occlusion."""
         directions = np.ascontiguousarray(directions, dtype=np.float32).reshape(-1, 3)
         n = directions.shape[0]
         origins = np.ascontiguousarray(np.broadcast_to(origins, (n, 3)), dtype=np.float32)
         if tfar is None:
             tfar = np.full(n, np.inf, np.float32)
         else:
-            tfar = np.ascontiguousarray(np.broadcast_to(tfar, (n,)), dtype=np.float32)
+            tfar = np.array(np.broadcast_to(tfar, (n,)), dtype=np.float32)
+        with np.errstate(invalid="ignore", over="ignore"):
+            bad = ~(np.isfinite(directions).all(axis=1) & np.isfinite(origins).all(axis=1)
+                    & np.any(directions != 0, axis=1) & (tfar > 0))
+        if bad.any():
+            directions = directions.copy()
+            origins = origins.copy()
+            directions[bad] = (0.0, 0.0, 1.0)
+            origins[bad] = 0.0
+            tfar[bad] = 0.0
         return origins, directions, tfar
 
     def _count(self, kind: str, n: int) -> None:
@@ -249,7 +266,7 @@ class Tracer:
             return self._empty_hits(n)
         if self._packets is not None:
             t, prim, geom, u, v, _ = self._packets.intersect(
-                o32, d32, tf32, tile_width=tile_width, threads=self.threads
+                o32, d32, tf32, tile_width=tile_width, threads=self.threads, coherent=kind in COHERENT_KINDS
             )
         else:
             t, prim, geom, u, v = self._run_embreex(o32, d32, tf32, occluded=False)
@@ -263,7 +280,7 @@ class Tracer:
         if n == 0 or self.faces.shape[0] == 0:
             return np.zeros(n, dtype=bool)
         if self._packets is not None:
-            return self._packets.occluded(o32, d32, tf32, threads=self.threads)
+            return self._packets.occluded(o32, d32, tf32, threads=self.threads, coherent=kind in COHERENT_KINDS)
         return self._run_embreex(o32, d32, tf32, occluded=True)
 
     def _empty_hits(self, n: int) -> Hits:

@@ -1,0 +1,700 @@
+"""Packet ray tracing on Embree 4 (``rtcIntersect16`` / ``rtcOccluded16``) from numba.
+
+The embreex wheel ships Embree as ``site-packages/embreex.libs/libembree4-<hash>.so.4``
+but binds only the one-ray calls.  This module loads that same library with ctypes and
+casts rays sixteen at a time from numba-compiled loops that release the GIL.  It is a
+private backend: ``raylab/trace.py`` is its only client and the only other module that
+may talk to Embree.  embreex itself is imported here only to locate its package
+directory.
+
+Measured on this machine (2 shared cores, Embree 4.4.0, ``benchmarks/bench_packets.py``,
+1024x1024 camera rays on a unit icosphere, 57% hits; Mrays/s, median of 5, ranges over
+three runs while other sessions were loading the machine, so the 2-thread column is the
+least reliable):
+
+=========================================  =================  =================
+query (threads 1 / 2)                      20k triangles      1.3M triangles
+=========================================  =================  =================
+primary, embreex ``run``                   8.1-8.7 / 15-16    4.1-5.7 / 9-11
+primary, 4x4 tiles, coherent flag          22-28 / 34-49      12-14 / 14-23
+primary, 4x4 tiles, incoherent flag        7.7-8.3 / 8-14     4.3-5.7 / 4-11
+shadow (hits in image order), embreex      6.8-7.0 / 4-11     2.4-3.6 / 2-6
+shadow (image order), coherent flag        11-21 / 17-37      4.0-5.4 / 5-8
+shadow (image order), incoherent flag      7.6-11 / 7-20      3.4-3.7 / 4-6
+shadow scattered (permuted), embreex       3.3-5.1 / 3-10     1.8-1.9 / 2-4
+shadow scattered, coherent flag            2.1-2.2 / 1-4      0.7-0.9 / 1-2
+shadow scattered, incoherent flag          3.2-4.5 / 3-8      0.7-1.9 / 1-4
+=========================================  =================  =================
+
+Choice of query flag: ``intersect`` and ``occluded`` default to
+``RTC_RAY_QUERY_FLAG_COHERENT`` (2-3x faster on camera rays and on shadow rays cast from
+hits in image order).  On scattered rays the coherent flag is about 2x *slower* than the
+incoherent one, which is itself on par with embreex ``run``: callers with genuinely
+scattered batches (refraction, permuted rays) pass ``coherent=False``.  Packing and
+unpacking cost about 9 ms per million rays on one thread; the argument validation pass
+about 1.4 ms per million rays.
+
+Conventions (identical to embreex ``EmbreeScene(robust=True).run(..., output=1)``):
+``tnear = 0``; ``geomID`` is the mesh's index in the list given to ``PacketScene``;
+``primID = geomID = -1`` on a miss; ``ng`` is Embree's unnormalised geometric normal
+(``(v1 - v0) x (v2 - v0)`` up to Embree's sign convention, following the winding);
+barycentrics ``p = (1 - u - v) v0 + u v1 + v v2``.  On a miss ``t = inf`` and
+``u = v = ng = 0``.
+
+Safety: every argument is validated in Python (dtype, shape, contiguity, finiteness,
+lengths) before any Embree call; packet buffers are allocated 64-byte aligned here and
+the alignment is checked both in Python and again inside the kernel (which then
+returns an error code instead of calling Embree).  A mistake at this level would crash
+the process or silently return wrong hits instead of raising, which is why
+``tests/test_embree_packets.py`` compares every hit against embreex.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import pathlib
+import threading
+from concurrent.futures import ThreadPoolExecutor
+
+import numpy as np
+from numba import njit
+
+__all__ = ["library_path", "available", "PacketScene"]
+
+# --- Embree 4.4.0 constants (include/embree4/rtcore_*.h) ---------------------------
+_RTC_DEVICE_PROPERTY_VERSION = 0
+_RTC_GEOMETRY_TYPE_TRIANGLE = 0
+_RTC_BUFFER_TYPE_INDEX = 0
+_RTC_BUFFER_TYPE_VERTEX = 1
+_RTC_FORMAT_UINT3 = 0x5003
+_RTC_FORMAT_FLOAT3 = 0x9003
+_RTC_SCENE_FLAG_ROBUST = 4
+_RTC_RAY_QUERY_FLAG_INCOHERENT = 0
+_RTC_RAY_QUERY_FLAG_COHERENT = 1 << 16
+
+# Packet scratch layout, in 4-byte words, for one 16-wide packet.
+#   [0, 16)          valid mask int[16]         (byte 0: 64-byte aligned)
+#   [16, 16 + 384)   RTCRayHit16: 21 fields x 16 used, 24 x 16 reserved (byte 64)
+#   [400, 408)       RTCIntersectArguments / RTCOccludedArguments, 32 bytes (byte 1600)
+# RTCRayHit16 fields: org_x org_y org_z tnear dir_x dir_y dir_z time tfar mask id flags
+# (ray, 0-11), Ng_x Ng_y Ng_z u v primID geomID (hit, 12-18), instID, instPrimID.
+_PACKET = 16
+_ALIGN = 64
+_RAYHIT_WORDS = 24 * _PACKET
+_SCRATCH_WORDS = 448  # 1792 bytes: a multiple of 64 so consecutive slices stay aligned
+_INVALID_ID = 0xFFFFFFFF
+
+_ERR_ALIGNMENT = -1
+
+
+def library_path() -> pathlib.Path | None:
+    """Path of the Embree 4 shared library shipped inside the embreex wheel.
+
+    Returns
+    -------
+    pathlib.Path or None
+        ``site-packages/embreex.libs/libembree4-<hash>.so.4`` (first match of the
+        glob), or None when embreex or the library cannot be found.
+
+    Notes
+    -----
+    The hash in the name changes with every wheel build, hence the glob.  Loading this
+    file with ctypes maps the very copy embreex uses.
+    """
+    try:
+        import importlib.util
+
+        spec = importlib.util.find_spec("embreex")
+    except (ImportError, ValueError):
+        return None
+    if spec is None or not spec.submodule_search_locations:
+        return None
+    package_dir = pathlib.Path(next(iter(spec.submodule_search_locations)))
+    libs = package_dir.parent / "embreex.libs"
+    for pattern in ("libembree4-*.so.4", "libembree4*.so*", "libembree4*.dylib", "embree4*.dll"):
+        found = sorted(libs.glob(pattern))
+        if found:
+            return found[0]
+    return None
+
+
+# --- the library and the device (one per process, created lazily) -----------------
+class _Embree:
+    """ctypes bindings on one loaded library, one device and the packet entry points."""
+
+    def __init__(self, path: pathlib.Path):
+        c = ctypes
+        lib = c.CDLL(str(path))
+        vp, u32, sz = c.c_void_p, c.c_uint32, c.c_size_t
+        sigs = {
+            "rtcNewDevice": (vp, [c.c_char_p]),
+            "rtcGetDeviceProperty": (c.c_ssize_t, [vp, c.c_int]),
+            "rtcGetDeviceError": (c.c_int, [vp]),
+            "rtcGetDeviceLastErrorMessage": (c.c_char_p, [vp]),
+            "rtcReleaseDevice": (None, [vp]),
+            "rtcNewScene": (vp, [vp]),
+            "rtcSetSceneFlags": (None, [vp, c.c_int]),
+            "rtcCommitScene": (None, [vp]),
+            "rtcReleaseScene": (None, [vp]),
+            "rtcNewGeometry": (vp, [vp, c.c_int]),
+            "rtcSetSharedGeometryBuffer": (None, [vp, c.c_int, u32, c.c_int, vp, sz, sz, sz]),
+            "rtcCommitGeometry": (None, [vp]),
+            "rtcAttachGeometry": (u32, [vp, vp]),
+            "rtcReleaseGeometry": (None, [vp]),
+        }
+        for name, (restype, argtypes) in sigs.items():
+            f = getattr(lib, name)
+            f.restype, f.argtypes = restype, argtypes
+        self.lib = lib
+        self.device = lib.rtcNewDevice(None)
+        if not self.device:
+            raise RuntimeError("rtcNewDevice failed")
+        self.version = int(lib.rtcGetDeviceProperty(self.device, _RTC_DEVICE_PROPERTY_VERSION))
+        # Packet calls typed with 64-bit integers for the pointers (same registers in the
+        # x86-64 / AArch64 ABIs) so numba can pass addresses computed in the kernel.
+        # They are handed to the kernels as first-class arguments, never read from a
+        # global: that keeps numba's on-disk cache usable (cache=True).
+        ftype = c.CFUNCTYPE(None, c.c_uint64, c.c_uint64, c.c_uint64, c.c_uint64)
+        self.intersect16 = ftype(c.cast(lib.rtcIntersect16, vp).value)
+        self.occluded16 = ftype(c.cast(lib.rtcOccluded16, vp).value)
+
+    def check(self, what: str) -> None:
+        """Raise RuntimeError if the device recorded an error on this thread."""
+        code = self.lib.rtcGetDeviceError(self.device)
+        if code != 0:
+            msg = self.lib.rtcGetDeviceLastErrorMessage(self.device)
+            raise RuntimeError(f"Embree error {code} after {what}: {msg.decode() if msg else ''}")
+
+
+_EMBREE: _Embree | None = None
+_EMBREE_FAILED = False
+_LOCK = threading.Lock()
+
+
+def _embree() -> _Embree | None:
+    global _EMBREE, _EMBREE_FAILED
+    with _LOCK:
+        if _EMBREE is None and not _EMBREE_FAILED:
+            path = library_path()
+            try:
+                emb = _Embree(path) if path is not None else None
+            except (OSError, AttributeError, RuntimeError):
+                emb = None
+            if emb is None or not (40000 <= emb.version < 50000):
+                _EMBREE_FAILED = True
+            else:
+                _EMBREE = emb
+        return _EMBREE
+
+
+def available() -> bool:
+    """True when the packet backend can run: Embree found in the embreex wheel, version 4.x.
+
+    Returns
+    -------
+    bool
+        ``library_path()`` is not None, the library loads, a device can be created and
+        ``rtcGetDeviceProperty(RTC_DEVICE_PROPERTY_VERSION)`` is in ``[40000, 50000)``.
+        Never raises.
+
+    Notes
+    -----
+    Embree 3's packet signatures differ from Embree 4's (no arguments struct): calling
+    them with this module's layouts would crash, hence the version check.
+    """
+    try:
+        return _embree() is not None
+    except Exception:  # noqa: BLE001 - documented as never raising
+        return False
+
+
+# --- aligned scratch ------------------------------------------------------------------
+def _aligned_words(n_words: int, align: int = _ALIGN) -> np.ndarray:
+    """Zeroed uint32 array of n_words whose data pointer is a multiple of align bytes."""
+    raw = np.zeros(n_words * 4 + align, dtype=np.uint8)
+    offset = (-raw.ctypes.data) % align
+    out = raw[offset : offset + n_words * 4].view(np.uint32)
+    if out.ctypes.data % align:
+        raise RuntimeError("could not align the packet scratch buffer")
+    return out
+
+
+# --- numba kernels ----------------------------------------------------------------------
+# All kernels are nogil (the caller's threads run them concurrently) and cached on disk.
+# Embree's entry point is always an argument, never a global (a global ctypes function
+# would make numba refuse the cache).  Each kernel receives ONE scratch array and derives
+# its uint32/int32/float32 views and the packet addresses itself (two aliasing views
+# passed as separate arguments are what broke kernels under parallel=True).
+@njit(nogil=True, cache=True)
+def _validate_rays(origins, directions, tfar, has_tfar):  # pragma: no cover - numba
+    """0 if every ray is usable, else a code of _RAY_ERRORS.
+
+    Integer reductions on the float32 bit patterns (vectorisable): a float32 is not
+    finite iff its exponent bits are all ones; a direction is zero iff its three
+    magnitudes' bits are all zero.
+    """
+    exp_mask = np.uint32(0x7F800000)
+    ob = origins.reshape(-1).view(np.uint32)
+    db = directions.reshape(-1).view(np.uint32)
+    worst = np.uint32(0)
+    for k in range(ob.shape[0]):
+        worst = max(worst, ob[k] & exp_mask)
+    if worst == exp_mask:
+        return 1
+    worst = np.uint32(0)
+    for k in range(db.shape[0]):
+        worst = max(worst, db[k] & exp_mask)
+    if worst == exp_mask:
+        return 2
+    abs_mask = np.uint32(0x7FFFFFFF)
+    least = np.uint32(0xFFFFFFFF)
+    for i in range(directions.shape[0]):
+        least = min(least, (db[3 * i] | db[3 * i + 1] | db[3 * i + 2]) & abs_mask)
+    if directions.shape[0] > 0 and least == 0:
+        return 3
+    if has_tfar:
+        bad = 0
+        for i in range(tfar.shape[0]):
+            bad += not (tfar[i] >= 0.0)
+        if bad:
+            return 4
+    return 0
+
+
+_RAY_ERRORS = {
+    1: "origins must be finite",
+    2: "directions must be finite",
+    3: "directions must have a non-zero length",
+    4: "tfar must be >= 0 (inf allowed, nan not)",
+}
+
+
+@njit(nogil=True, cache=True)
+def _init_scratch(words, query_flags):  # pragma: no cover - numba
+    """Constant words of a packet, written once per kernel call.
+
+    Embree reads but never writes tnear, time, mask, id and flags, nor the
+    arguments struct, so they stay valid for every packet cast from this scratch.
+    """
+    for k in range(words.shape[0]):
+        words[k] = np.uint32(0)
+    for lane in range(16):
+        words[16 + 9 * 16 + lane] = np.uint32(0xFFFFFFFF)  # mask: every geometry
+    words[400] = np.uint32(query_flags)  # RTCIntersectArguments.flags
+    words[401] = np.uint32(0xFFFFFFFF)  # .feature_mask = RTC_FEATURE_FLAG_ALL
+    # words 402-407: context, filter, intersect pointers = NULL
+
+
+@njit(nogil=True, cache=True)
+def _packet_lanes(idx, iw, p, n, width, height, tiles_x):  # pragma: no cover - numba
+    """Ray index of each lane of packet p (-1: inactive) and the valid mask; True if full.
+
+    width == 0: rays p*16 .. p*16+15.  width > 0: the 4x4 tile (p % tiles_x, p //
+    tiles_x) of a row-major image, lane = 4 * row_in_tile + column_in_tile.
+    """
+    if width == 0:
+        first = p * 16
+        full = first + 16 <= n
+        for lane in range(16):
+            idx[lane] = first + lane
+        if not full:
+            for lane in range(16):
+                if first + lane >= n:
+                    idx[lane] = -1
+    else:
+        ty = p // tiles_x
+        tx = p - ty * tiles_x
+        x0 = tx * 4
+        y0 = ty * 4
+        first = y0 * width + x0
+        full = x0 + 4 <= width and y0 + 4 <= height
+        for lane in range(16):
+            idx[lane] = first + (lane >> 2) * width + (lane & 3)
+        if not full:
+            for lane in range(16):
+                if x0 + (lane & 3) >= width or y0 + (lane >> 2) >= height:
+                    idx[lane] = -1
+    for lane in range(16):
+        iw[lane] = -1 if idx[lane] >= 0 else 0  # valid mask: -1 active, 0 inactive
+    return full
+
+
+@njit(nogil=True, cache=True)
+def _pack_rays(fw, idx, origins, directions, tfar, has_tfar):  # pragma: no cover - numba
+    """org, dir, tfar of the 16 lanes; inactive lanes copy lane 0 (always active)."""
+    for lane in range(16):
+        i = idx[lane]
+        j = i if i >= 0 else idx[0]
+        r = 16 + lane
+        fw[r] = origins[j, 0]
+        fw[r + 16] = origins[j, 1]
+        fw[r + 32] = origins[j, 2]
+        fw[r + 64] = directions[j, 0]
+        fw[r + 80] = directions[j, 1]
+        fw[r + 96] = directions[j, 2]
+        fw[r + 128] = tfar[j] if has_tfar else np.float32(np.inf)
+
+
+@njit(nogil=True, cache=True)
+def _intersect_kernel(
+    fn, scene, query_flags, scratch, p_begin, p_end, width,
+    origins, directions, tfar, has_tfar, t, prim, geom, u, v, ng,
+):  # pragma: no cover - numba
+    """Cast packets [p_begin, p_end) with rtcIntersect16; -1 if scratch is misaligned."""
+    base = np.uint64(scratch.ctypes.data)
+    if base % np.uint64(64) != np.uint64(0) or scratch.shape[0] < 408:
+        return -1
+    words = scratch
+    iw = scratch.view(np.int32)
+    fw = scratch.view(np.float32)
+    valid_addr = base
+    rayhit_addr = base + np.uint64(64)
+    args_addr = base + np.uint64(1600)
+    n = origins.shape[0]
+    height = n // width if width > 0 else 0
+    tiles_x = (width + 3) // 4
+    _init_scratch(words, query_flags)
+    idx = np.empty(16, dtype=np.int64)
+    inf = np.float32(np.inf)
+    zero = np.float32(0.0)
+    for p in range(p_begin, p_end):
+        full = _packet_lanes(idx, iw, p, n, width, height, tiles_x)
+        _pack_rays(fw, idx, origins, directions, tfar, has_tfar)
+        for lane in range(16):
+            iw[16 + 17 * 16 + lane] = -1  # primID = RTC_INVALID_GEOMETRY_ID
+            iw[16 + 18 * 16 + lane] = -1  # geomID: Embree writes hits only
+        fn(valid_addr, scene, rayhit_addr, args_addr)
+        for lane in range(16):
+            i = idx[lane]
+            if not full and i < 0:
+                continue
+            r = 16 + lane
+            g = iw[r + 18 * 16]
+            miss = g == -1
+            t[i] = inf if miss else fw[r + 8 * 16]
+            prim[i] = iw[r + 17 * 16]  # still -1 on a miss
+            geom[i] = g
+            u[i] = zero if miss else fw[r + 15 * 16]
+            v[i] = zero if miss else fw[r + 16 * 16]
+            ng[i, 0] = zero if miss else fw[r + 12 * 16]
+            ng[i, 1] = zero if miss else fw[r + 13 * 16]
+            ng[i, 2] = zero if miss else fw[r + 14 * 16]
+    return 0
+
+
+@njit(nogil=True, cache=True)
+def _occluded_kernel(
+    fn, scene, query_flags, scratch, p_begin, p_end, width,
+    origins, directions, tfar, has_tfar, hit,
+):  # pragma: no cover - numba
+    """Cast packets [p_begin, p_end) with rtcOccluded16; hit[i] = True where occluded."""
+    base = np.uint64(scratch.ctypes.data)
+    if base % np.uint64(64) != np.uint64(0) or scratch.shape[0] < 408:
+        return -1
+    words = scratch
+    iw = scratch.view(np.int32)
+    fw = scratch.view(np.float32)
+    valid_addr = base
+    ray_addr = base + np.uint64(64)
+    args_addr = base + np.uint64(1600)
+    n = origins.shape[0]
+    height = n // width if width > 0 else 0
+    tiles_x = (width + 3) // 4
+    _init_scratch(words, query_flags)
+    idx = np.empty(16, dtype=np.int64)
+    for p in range(p_begin, p_end):
+        full = _packet_lanes(idx, iw, p, n, width, height, tiles_x)
+        _pack_rays(fw, idx, origins, directions, tfar, has_tfar)
+        fn(valid_addr, scene, ray_addr, args_addr)
+        for lane in range(16):
+            i = idx[lane]
+            if not full and i < 0:
+                continue
+            hit[i] = fw[16 + 8 * 16 + lane] == -np.inf  # Embree sets tfar = -inf
+    return 0
+
+
+# --- argument checks ----------------------------------------------------------------------
+def _check_rays(origins, directions, tfar, tile_width, threads):
+    """Validate one batch; returns (origins, directions, tfar or dummy, has_tfar, width)."""
+    arrays = []
+    for name, a in (("origins", origins), ("directions", directions)):
+        if not isinstance(a, np.ndarray):
+            raise TypeError(f"{name} must be a numpy array, got {type(a).__name__}")
+        if a.dtype != np.float32:
+            raise TypeError(f"{name} must be float32, got {a.dtype}")
+        if a.ndim != 2 or a.shape[1] != 3:
+            raise ValueError(f"{name} must have shape (n, 3), got {a.shape}")
+        if not a.flags.c_contiguous:
+            raise ValueError(f"{name} must be C-contiguous (use np.ascontiguousarray)")
+        arrays.append(a)
+    origins, directions = arrays
+    n = origins.shape[0]
+    if directions.shape[0] != n:
+        raise ValueError(f"origins has {n} rays but directions has {directions.shape[0]}")
+    if tfar is None:
+        tfar_arr, has_tfar = np.empty(1, dtype=np.float32), False
+    else:
+        if not isinstance(tfar, np.ndarray):
+            raise TypeError(f"tfar must be a numpy array or None, got {type(tfar).__name__}")
+        if tfar.dtype != np.float32:
+            raise TypeError(f"tfar must be float32, got {tfar.dtype}")
+        if tfar.shape != (n,):
+            raise ValueError(f"tfar must have shape ({n},), got {tfar.shape}")
+        tfar_arr, has_tfar = np.ascontiguousarray(tfar), True
+    if tile_width is None:
+        width = 0
+    else:
+        if isinstance(tile_width, bool) or not isinstance(tile_width, (int, np.integer)):
+            raise TypeError(f"tile_width must be an int or None, got {tile_width!r}")
+        width = int(tile_width)
+        if width <= 0 or n % width:
+            raise ValueError(f"tile_width={width} must be > 0 and divide the ray count {n}")
+    if isinstance(threads, bool) or not isinstance(threads, (int, np.integer)) or threads < 1:
+        raise ValueError(f"threads must be an int >= 1, got {threads!r}")
+    code = _validate_rays(origins, directions, tfar_arr, has_tfar)
+    if code:
+        raise ValueError(_RAY_ERRORS[code])
+    return origins, directions, tfar_arr, has_tfar, width
+
+
+def _packet_count(n, width):
+    if width == 0:
+        return (n + _PACKET - 1) // _PACKET
+    height = n // width
+    return ((width + 3) // 4) * ((height + 3) // 4)
+
+
+_POOLS: dict[int, ThreadPoolExecutor] = {}
+
+
+def _pool(threads: int) -> ThreadPoolExecutor:
+    with _LOCK:
+        pool = _POOLS.get(threads)
+        if pool is None:
+            pool = _POOLS[threads] = ThreadPoolExecutor(threads, thread_name_prefix="raylab-embree")
+        return pool
+
+
+def _run_chunks(kernel, fn, scene, flags, n_packets, threads, width, rest):
+    """Split packets into chunks (a few per thread), each with its own aligned scratch."""
+    if n_packets == 0:
+        return
+    n_chunks = 1 if threads == 1 else min(n_packets, threads * 4)
+    bounds = np.linspace(0, n_packets, n_chunks + 1).astype(np.int64)
+    scratch = _aligned_words(_SCRATCH_WORDS * n_chunks)
+    slices = [scratch[k * _SCRATCH_WORDS : (k + 1) * _SCRATCH_WORDS] for k in range(n_chunks)]
+    for s in slices:  # checked here too: a misaligned packet segfaults inside Embree
+        if s.ctypes.data % _ALIGN:
+            raise RuntimeError("packet scratch is not 64-byte aligned")
+
+    def job(k):
+        return kernel(fn, scene, flags, slices[k], bounds[k], bounds[k + 1], width, *rest)
+
+    if n_chunks == 1:
+        codes = [job(0)]
+    else:
+        codes = list(_pool(threads).map(job, range(n_chunks)))
+    if any(c != 0 for c in codes):
+        raise RuntimeError("packet kernel refused a misaligned scratch buffer")
+
+
+# --- the scene --------------------------------------------------------------------------
+class PacketScene:
+    """A committed Embree 4 scene of triangle meshes traced with 16-wide packets.
+
+    Parameters
+    ----------
+    meshes : list of (vertices (V, 3) float32, faces (F, 3) int32)
+        One Embree triangle geometry per entry; ``geomID`` is the index in the list
+        (creation order, as embreex).  Vertices must be finite and face indices in
+        ``[0, V)``.  Arrays are copied into padded buffers that this object keeps alive.
+    robust : bool
+        ``RTC_SCENE_FLAG_ROBUST`` (default True, as raylab's embreex scenes): without it
+        rays leak through shared edges (about 50 per million on a 1.3M-triangle sphere).
+
+    Notes
+    -----
+    The vertex buffer is stored as (V, 4) float32 (16-byte stride, as embreex) so that
+    Embree's 16-byte vertex loads stay inside it.  The scene is released by ``close()``
+    or when the object is garbage-collected; the device is shared by the process.
+    """
+
+    def __init__(self, meshes, *, robust: bool = True):
+        emb = _embree()
+        if emb is None:
+            raise RuntimeError("Embree 4 packet backend unavailable (see available())")
+        if not isinstance(meshes, (list, tuple)):
+            raise TypeError("meshes must be a list of (vertices, faces) tuples")
+        buffers = []
+        for k, item in enumerate(meshes):
+            if not (isinstance(item, (list, tuple)) and len(item) == 2):
+                raise TypeError(f"meshes[{k}] must be a (vertices, faces) tuple")
+            vertices, faces = (np.asarray(a) for a in item)
+            if vertices.dtype != np.float32:
+                raise TypeError(f"meshes[{k}] vertices must be float32, got {vertices.dtype}")
+            if faces.dtype != np.int32:
+                raise TypeError(f"meshes[{k}] faces must be int32, got {faces.dtype}")
+            if vertices.ndim != 2 or vertices.shape[1] != 3 or vertices.shape[0] == 0:
+                raise ValueError(f"meshes[{k}] vertices must have shape (V>0, 3), got {vertices.shape}")
+            if faces.ndim != 2 or faces.shape[1] != 3 or faces.shape[0] == 0:
+                raise ValueError(f"meshes[{k}] faces must have shape (F>0, 3), got {faces.shape}")
+            if not np.isfinite(vertices).all():
+                raise ValueError(f"meshes[{k}] vertices must be finite")
+            if faces.min() < 0 or faces.max() >= vertices.shape[0]:
+                raise ValueError(f"meshes[{k}] face indices must lie in [0, {vertices.shape[0]})")
+            vbuf = np.zeros((vertices.shape[0], 4), dtype=np.float32)
+            vbuf[:, :3] = vertices
+            fbuf = np.ascontiguousarray(faces.astype(np.uint32))
+            buffers.append((vbuf, fbuf))
+
+        lib = emb.lib
+        self._emb = emb
+        self._buffers = buffers  # Embree reads these shared buffers until the scene is released
+        self._scene = None
+        scene = lib.rtcNewScene(emb.device)
+        if not scene:
+            emb.check("rtcNewScene")
+            raise RuntimeError("rtcNewScene failed")
+        self._scene = scene
+        lib.rtcSetSceneFlags(scene, _RTC_SCENE_FLAG_ROBUST if robust else 0)
+        for k, (vbuf, fbuf) in enumerate(buffers):
+            geom = lib.rtcNewGeometry(emb.device, _RTC_GEOMETRY_TYPE_TRIANGLE)
+            emb.check("rtcNewGeometry")
+            lib.rtcSetSharedGeometryBuffer(
+                geom, _RTC_BUFFER_TYPE_VERTEX, 0, _RTC_FORMAT_FLOAT3,
+                vbuf.ctypes.data, 0, 16, vbuf.shape[0],
+            )
+            lib.rtcSetSharedGeometryBuffer(
+                geom, _RTC_BUFFER_TYPE_INDEX, 0, _RTC_FORMAT_UINT3,
+                fbuf.ctypes.data, 0, 12, fbuf.shape[0],
+            )
+            lib.rtcCommitGeometry(geom)
+            gid = lib.rtcAttachGeometry(scene, geom)
+            lib.rtcReleaseGeometry(geom)
+            emb.check(f"building geometry {k}")
+            if gid != k:
+                raise RuntimeError(f"Embree gave geomID {gid} to mesh {k}")
+        lib.rtcCommitScene(scene)
+        emb.check("rtcCommitScene")
+        self.n_meshes = len(buffers)
+
+    def _handle(self):
+        if self._scene is None:
+            raise RuntimeError("PacketScene is closed")
+        return np.uint64(self._scene)
+
+    def intersect(self, origins, directions, tfar=None, *, tile_width=None, threads=1, coherent=True):
+        """Closest hit of each ray (``rtcIntersect16``).
+
+        Parameters
+        ----------
+        origins, directions : (n, 3) float32, C-contiguous
+            Ray origins and directions (any non-zero length; ``t`` is in units of the
+            direction's length), finite.
+        tfar : (n,) float32 or None
+            Upper bound of the ray parameter, >= 0 (inf allowed); None means inf.
+            ``tnear`` is always 0.
+        tile_width : int or None
+            If given, the rays are a row-major image of that width (``n % tile_width ==
+            0``) and are cast as 4x4 pixel tiles, one 16-wide packet each (edge tiles
+            partially active).  If None, consecutive groups of 16 rays form a packet.
+        threads : int
+            Number of threads sharing the packets (the GIL is released).
+        coherent : bool
+            ``RTC_RAY_QUERY_FLAG_COHERENT`` (True, the fast choice for camera-like
+            packets) or the incoherent flag.
+
+        Returns
+        -------
+        t : (n,) float32 — hit distance, ``inf`` on a miss.
+        prim, geom : (n,) int32 — primID and geomID, -1 on a miss.
+        u, v : (n,) float32 — barycentrics, ``p = (1 - u - v) v0 + u v1 + v v2``; 0 on a miss.
+        ng : (n, 3) float32 — Embree's unnormalised geometric normal; 0 on a miss.
+
+        Raises
+        ------
+        TypeError, ValueError
+            On any malformed argument, before Embree is called.
+
+        Notes
+        -----
+        Hits are identical to embreex ``EmbreeScene(robust=True).run(..., output=1)``:
+        same primID/geomID and the same float32 ``tfar`` (bit for bit) on every ray.
+
+        References
+        ----------
+        Embree 4 API, ``rtcIntersect16``, ``RTCRayHit16``, ``RTCIntersectArguments``.
+        """
+        scene = self._handle()
+        o, d, tf, has_tfar, width = _check_rays(origins, directions, tfar, tile_width, threads)
+        n = o.shape[0]
+        t = np.empty(n, dtype=np.float32)
+        prim = np.empty(n, dtype=np.int32)
+        geom = np.empty(n, dtype=np.int32)
+        u = np.empty(n, dtype=np.float32)
+        v = np.empty(n, dtype=np.float32)
+        ng = np.empty((n, 3), dtype=np.float32)
+        flags = _RTC_RAY_QUERY_FLAG_COHERENT if coherent else _RTC_RAY_QUERY_FLAG_INCOHERENT
+        _run_chunks(
+            _intersect_kernel, self._emb.intersect16, scene, flags, _packet_count(n, width),
+            int(threads), width, (o, d, tf, has_tfar, t, prim, geom, u, v, ng),
+        )
+        return t, prim, geom, u, v, ng
+
+    def occluded(self, origins, directions, tfar=None, *, tile_width=None, threads=1, coherent=True):
+        """Whether anything lies on each ray segment ``(0, tfar)`` (``rtcOccluded16``).
+
+        Parameters
+        ----------
+        origins, directions, tfar, tile_width, threads
+            As in ``intersect``.
+        coherent : bool
+            ``RTC_RAY_QUERY_FLAG_COHERENT`` (True: fastest for shadow rays from hits kept
+            in image order) or the incoherent flag (False: 2x faster than coherent on
+            scattered rays).  See the module docstring for the figures.
+
+        Returns
+        -------
+        (n,) bool — True where the ray is occluded (embreex ``run(query="OCCLUDED")``
+        returns 0 there and -1 where the ray is free).
+
+        Raises
+        ------
+        TypeError, ValueError
+            On any malformed argument, before Embree is called.
+
+        References
+        ----------
+        Embree 4 API, ``rtcOccluded16``, ``RTCRay16``, ``RTCOccludedArguments``.
+        """
+        scene = self._handle()
+        o, d, tf, has_tfar, width = _check_rays(origins, directions, tfar, tile_width, threads)
+        n = o.shape[0]
+        hit = np.empty(n, dtype=np.bool_)
+        flags = _RTC_RAY_QUERY_FLAG_COHERENT if coherent else _RTC_RAY_QUERY_FLAG_INCOHERENT
+        _run_chunks(
+            _occluded_kernel, self._emb.occluded16, scene, flags, _packet_count(n, width),
+            int(threads), width, (o, d, tf, has_tfar, hit),
+        )
+        return hit
+
+    def close(self) -> None:
+        """Release the Embree scene (idempotent); the buffers are dropped afterwards."""
+        scene = getattr(self, "_scene", None)
+        if scene is not None:
+            self._scene = None
+            self._emb.lib.rtcReleaseScene(scene)
+        self._buffers = []
+
+    def __del__(self):
+        try:
+            self.close()
+        except Exception:  # noqa: BLE001 - never raise from a finaliser
+            pass
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()

@@ -1,0 +1,100 @@
+"""Where the shading normal comes from: Phong interpolation, and the exact analytic surface.
+
+The ``exact`` reference must not be evaluated on the mesh: for an icosphere whose vertex
+normals are the sphere's, ``normalize(Σ b_k n_k) = p / |p|`` at any point ``p`` of a flat facet,
+so the analytic normal *at the mesh hit* equals the Phong normal identically. The reference
+therefore moves the hit along its ray onto the true primitive (Newton's method on the
+primitive's signed distance, started at the mesh hit, which lies within the chord error of it)
+and takes the analytic normal and the lighting point there.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["exact_surface_points", "phong_normals", "signed_distance"]
+
+
+def phong_normals(vertex_normals, tri, u, v, fallback):
+    """Interpolated, renormalised vertex normals ``normalize((1−u−v) n0 + u n1 + v n2)``.
+
+    Parameters
+    ----------
+    vertex_normals : (V, 3) float — unit vertex normals.
+    tri : (n, 3) int — vertex indices of each hit's triangle.
+    u, v : (n,) float — Embree barycentrics of the hits.
+    fallback : (n, 3) float — used where the interpolated normal vanishes (opposite normals).
+
+    Returns
+    -------
+    (n, 3) float64 unit normals.
+
+    References
+    ----------
+    Phong (1975), Illumination for computer generated pictures, CACM 18(6).
+    """
+    u = np.asarray(u, dtype=np.float64)[:, None]
+    v = np.asarray(v, dtype=np.float64)[:, None]
+    n = (1 - u - v) * vertex_normals[tri[:, 0]] + u * vertex_normals[tri[:, 1]] + v * vertex_normals[tri[:, 2]]
+    length = np.linalg.norm(n, axis=1, keepdims=True)
+    ok = length[:, 0] > 0
+    out = np.array(fallback, dtype=np.float64, copy=True)
+    out[ok] = n[ok] / length[ok]
+    return out
+
+
+def signed_distance(analytic, points):
+    """Signed distance to the primitive (negative inside), or None when the mesh is the surface.
+
+    Sphere ``|p| − r``; torus ``hypot(hypot(x, z) − R, y) − r``; cylinder (side and caps)
+    ``max(hypot(x, z) − r, |y| − h/2)`` (exact off the rims). Planes and boxes are represented
+    exactly by their meshes.
+    """
+    name = type(analytic).__name__
+    p = np.asarray(points, dtype=np.float64)
+    if name == "Sphere":
+        return np.linalg.norm(p, axis=-1) - analytic.radius
+    if name == "Torus":
+        rho = np.hypot(p[..., 0], p[..., 2])
+        return np.hypot(rho - analytic.major_radius, p[..., 1]) - analytic.minor_radius
+    if name == "Cylinder":
+        rho = np.hypot(p[..., 0], p[..., 2])
+        return np.maximum(rho - analytic.radius, np.abs(p[..., 1]) - 0.5 * analytic.height)
+    return None
+
+
+def exact_surface_points(analytic, points, directions, *, iterations=6):
+    """Move mesh hits along their rays onto the analytic primitive (object space).
+
+    Parameters
+    ----------
+    analytic : an analytic surface of ``raylab.scene.geometry`` (Sphere, Torus, Cylinder, ...).
+    points : (n, 3) float — mesh hit points, object space.
+    directions : (n, 3) float — ray directions, object space (any length).
+    iterations : int — Newton steps ``t ← t − f(p + t d) / (∇f · d)``; the start is within the
+        chord error, so a few steps reach float64 precision.
+
+    Returns
+    -------
+    (n, 3) float64 points on the primitive; where Newton cannot proceed (a grazing ray,
+    ``|∇f·d|`` tiny, or a step leaving the neighbourhood of the mesh) the mesh point is kept.
+    """
+    p0 = np.asarray(points, dtype=np.float64)
+    if signed_distance(analytic, p0[:1]) is None or p0.shape[0] == 0:
+        return p0.copy()
+    d = np.asarray(directions, dtype=np.float64)
+    d = d / np.linalg.norm(d, axis=1, keepdims=True)
+    t = np.zeros(p0.shape[0])
+    scale = np.max(np.abs(p0), axis=1) + 1e-300
+    for _ in range(iterations):
+        p = p0 + t[:, None] * d
+        f = signed_distance(analytic, p)
+        slope = np.einsum("ij,ij->i", analytic.normal(p).astype(np.float64), d)
+        ok = np.abs(slope) > 1e-3
+        step = np.where(ok, f / np.where(ok, slope, 1.0), 0.0)
+        t = t - step
+    p = p0 + t[:, None] * d
+    f = np.abs(signed_distance(analytic, p))
+    # Keep the mesh point where Newton did not converge or wandered away (more than |p| / 2).
+    good = (f <= 1e-9 * scale) & (np.abs(t) <= 0.5 * scale)
+    return np.where(good[:, None], p, p0)
