@@ -68,7 +68,7 @@ class RenderOptions:
     fresnel: str = "exact"
     precision: str = "float32"
     seed: int = 0
-    band_rows: int = 64
+    band_rows: int = 0  # 0: about 2^18 rays per band
 
 
 @dataclass(frozen=True)
@@ -353,7 +353,7 @@ def _render_options(t: _Table) -> RenderOptions:
         fresnel=t.choice("fresnel", FRESNEL_CHOICES, d.fresnel),
         precision=t.choice("precision", PRECISION_CHOICES, d.precision),
         seed=t.number("seed", d.seed, lo=0, integer=True),
-        band_rows=t.number("band_rows", d.band_rows, lo=4, hi=1 << 16, integer=True),
+        band_rows=t.number("band_rows", d.band_rows, lo=0, hi=1 << 16, integer=True),
     )
     t.done()
     return options

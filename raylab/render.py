@@ -32,7 +32,7 @@ import numpy as np
 from raylab.plan import make_plan
 from raylab.scene.camera import camera_rays
 from raylab.shading.interpolation import exact_surface_points, phong_normals
-from raylab.trace import OFFSET_GAMMA, Tracer, offset_origins
+from raylab.trace import OFFSET_GAMMA, Tracer, error_bound, offset_origins
 
 __all__ = ["Render", "render", "resolve_lights"]
 
@@ -361,6 +361,8 @@ def _shade_object(frame, obj, side, hits, directions, sel):
             p_obj = exact_surface_points(obj.analytic, p_obj, d_obj)
             points = _transform_points(np.linalg.inv(obj.object_from_world), p_obj)
             normals = _unit(obj.analytic.normal(p_obj).astype(np.float64) @ obj.normal_matrix.T)
+            # shadow rays leave the true surface too (the inscribed mesh would shadow its own facets)
+            p, ng, error = points, normals, error_bound(points, hits.error[sel] / OFFSET_GAMMA)
         base, direct = _lighting(frame, obj, side, points, sign * normals, frame.viewer(points, directions[sel]))
     elif obj.shading == "gouraud":
         tri = obj.faces[local_face]
@@ -438,7 +440,8 @@ def render(scene, *, threads=None, backend=None) -> Render:
     image = np.zeros((cam.height, cam.width, 3), dtype=np.float32)
     depth = np.full((cam.height, cam.width), np.inf, dtype=np.float32)
     object_id = np.full((cam.height, cam.width), -1, dtype=np.int32)
-    band = max(4, options.band_rows - options.band_rows % 4)
+    band = options.band_rows or (1 << 18) // (cam.width * cam.spp)
+    band = max(4, band - band % 4)  # whole 4x4 packet tiles
     for row in range(0, cam.height, band):
         rows = slice(row, min(row + band, cam.height))
         with frame.timer("camera"):
