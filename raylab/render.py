@@ -50,6 +50,7 @@ class Render:
     depth: np.ndarray
     object_id: np.ndarray
     stats: dict = field(default_factory=dict)
+    tracer: object = None
 
 
 # ---------------------------------------------------------------------------------------
@@ -113,22 +114,36 @@ class _Object:
 
 
 class _Timer:
+    """Exclusive seconds per stage: time spent in a nested stage is not counted in the outer one."""
+
     def __init__(self):
         self.seconds: dict[str, float] = {}
+        self._stack: list[list] = []  # [stage, running since]
+
+    def _charge(self, entry, now):
+        self.seconds[entry[0]] = self.seconds.get(entry[0], 0.0) + now - entry[1]
 
     @contextmanager
     def __call__(self, stage):
-        start = time.perf_counter()
+        now = time.perf_counter()
+        if self._stack:
+            self._charge(self._stack[-1], now)
+        entry = [stage, now]
+        self._stack.append(entry)
         try:
             yield
         finally:
-            self.seconds[stage] = self.seconds.get(stage, 0.0) + time.perf_counter() - start
+            now = time.perf_counter()
+            self._stack.pop()
+            self._charge(entry, now)
+            if self._stack:
+                self._stack[-1][1] = now
 
 
 class _Frame:
     """Everything one render needs, in world space, plus its counters."""
 
-    def __init__(self, scene, threads, backend):
+    def __init__(self, scene, threads, backend, record_rays=None):
         self.scene = scene
         self.timer = _Timer()
         self.plan = make_plan(scene)
@@ -171,7 +186,7 @@ class _Frame:
                     )
                 )
                 meshes.append((vertices, faces))
-            self.tracer = Tracer(meshes, threads=threads, backend=backend)
+            self.tracer = Tracer(meshes, threads=threads, backend=backend, recording=record_rays)
             self.lights = resolve_lights(scene)
             self.active = [i for i, lp in enumerate(self.plan.lights) if lp.enabled]
             cam = scene.camera
@@ -430,12 +445,16 @@ def _radiance(frame, directions, hits, depth, channel=None):
 # ---------------------------------------------------------------------------------------
 # Entry point
 # ---------------------------------------------------------------------------------------
-def render(scene, *, threads=None, backend=None) -> Render:
-    """Render ``scene`` (a :class:`raylab.config.Scene`) and return a :class:`Render`."""
+def render(scene, *, threads=None, backend=None, record_rays=None, keep_tracer=False) -> Render:
+    """Render ``scene`` (a :class:`raylab.config.Scene`) and return a :class:`Render`.
+
+    ``record_rays``: a list that receives every ray batch cast (see ``Tracer.recording``);
+    ``keep_tracer``: keep the Embree scene open in ``Render.tracer`` (benchmarks re-cast rays).
+    """
     start = time.perf_counter()
     options = scene.render
     threads = threads or options.threads or None
-    frame = _Frame(scene, threads, backend or options.backend)
+    frame = _Frame(scene, threads, backend or options.backend, record_rays)
     cam = scene.camera
     image = np.zeros((cam.height, cam.width, 3), dtype=np.float32)
     depth = np.full((cam.height, cam.width), np.inf, dtype=np.float32)
@@ -454,7 +473,8 @@ def render(scene, *, threads=None, backend=None) -> Render:
         image[rows] = colour.reshape(samples, nrows, width, 3).mean(axis=0)
         depth[rows] = hits.t.reshape(samples, nrows, width)[0]
         object_id[rows] = hits.geom.reshape(samples, nrows, width)[0]
-    frame.tracer.close()
+    if not keep_tracer:
+        frame.tracer.close()
     seconds = dict(frame.timer.seconds)
     seconds["total"] = time.perf_counter() - start
     rays = {"primary": 0, "shadow": 0, "transmission": 0, "refraction": 0, "reflection": 0}
@@ -478,4 +498,5 @@ def render(scene, *, threads=None, backend=None) -> Render:
     }
     if not math.isfinite(float(np.max(image, initial=0.0))):
         raise FloatingPointError("render produced a non-finite pixel: this is a bug")
-    return Render(image=image, depth=depth, object_id=object_id, stats=stats)
+    return Render(image=image, depth=depth, object_id=object_id, stats=stats,
+                  tracer=frame.tracer if keep_tracer else None)

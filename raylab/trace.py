@@ -136,7 +136,7 @@ class Tracer:
         The backend actually used.
     """
 
-    def __init__(self, meshes, *, threads: int | None = None, backend: str = "auto"):
+    def __init__(self, meshes, *, threads: int | None = None, backend: str = "auto", recording: list | None = None):
         if backend not in BACKENDS:
             raise ValueError(f"backend must be one of {BACKENDS}, not {backend!r}")
         self.threads = max(1, int(threads or os.cpu_count() or 1))
@@ -144,6 +144,9 @@ class Tracer:
             backend = "packets" if packets_available() else "embreex"
         self.backend = backend
         self.rays: dict[str, int] = {}
+        #: When a list: every batch cast is appended as (query, origins, directions, tfar, tile_width,
+        #: kind), float32 as given to the backend, so a benchmark can re-cast the very same rays.
+        self.recording = recording
         vertices, faces, self.face_offset = [], [], [0]
         vertex_offset = 0
         for v, f in meshes:
@@ -262,6 +265,8 @@ class Tracer:
         o32, d32, tf32 = self._as_rays(origins, directions, tfar)
         n = d32.shape[0]
         self._count(kind, n)
+        if self.recording is not None:
+            self.recording.append(("intersect", o32, d32, tf32.copy(), tile_width, kind))
         if n == 0 or self.faces.shape[0] == 0:
             return self._empty_hits(n)
         if self._packets is not None:
@@ -277,11 +282,31 @@ class Tracer:
         o32, d32, tf32 = self._as_rays(origins, directions, tfar)
         n = d32.shape[0]
         self._count(kind, n)
+        if self.recording is not None:
+            self.recording.append(("occluded", o32, d32, tf32.copy(), None, kind))
         if n == 0 or self.faces.shape[0] == 0:
             return np.zeros(n, dtype=bool)
         if self._packets is not None:
             return self._packets.occluded(o32, d32, tf32, threads=self.threads, coherent=kind in COHERENT_KINDS)
         return self._run_embreex(o32, d32, tf32, occluded=True)
+
+    def cast_only(self, batches) -> float:
+        """Seconds the backend alone takes to cast recorded ``batches`` (no refinement, no counting)."""
+        import time
+
+        start = time.perf_counter()
+        for query, o32, d32, tf32, tile_width, kind in batches:
+            if d32.shape[0] == 0 or self.faces.shape[0] == 0:
+                continue
+            coherent = kind in COHERENT_KINDS
+            if self._packets is not None:
+                if query == "intersect":
+                    self._packets.intersect(o32, d32, tf32, tile_width=tile_width, threads=self.threads, coherent=coherent)
+                else:
+                    self._packets.occluded(o32, d32, tf32, threads=self.threads, coherent=coherent)
+            else:
+                self._run_embreex(o32, d32, tf32, occluded=query == "occluded")
+        return time.perf_counter() - start
 
     def _empty_hits(self, n: int) -> Hits:
         return Hits(

@@ -111,3 +111,16 @@ def test_explain_names_each_decision():
     text = make_plan(scene).explain()
     assert "light sun (directional)" in text and "shadow rays off" in text
     assert "no transmission pass" in text and "specular: skipped" in text
+
+
+def test_stage_seconds_are_exclusive_and_add_up_to_the_total():
+    doc = _doc([{"position": [1.0, 3.0, 2.0, 1.0]}])
+    doc["objects"][0]["material"] = dict(MATTE, transparency=0.5, ior=1.5)
+    doc["render"] = {"transmission": "snell"}
+    _, result = _run(doc)
+    seconds = dict(result.stats["seconds"])
+    total = seconds.pop("total")
+    assert {"primary", "shading", "shadow", "transmission"} <= set(seconds)
+    assert all(v >= 0 for v in seconds.values())
+    assert sum(seconds.values()) <= total
+    assert sum(seconds.values()) >= 0.8 * total  # the stages cover the frame

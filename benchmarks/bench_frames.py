@@ -1,0 +1,104 @@
+"""Frame benchmarks (issue 8): seconds per frame and per stage, rays, Mrays/s, peak memory, and
+the ratio of the frame time to the time the active backend alone takes to cast the same rays.
+
+Run: ``python benchmarks/bench_frames.py [--quick]`` — prints a table, writes
+``results/bench_frames.json``. ``--quick`` renders only the 512x512 scenes.
+
+Scenes: (a) ``benchmarks/scenes/direct.toml`` (20k-triangle sphere on a plane, point + spot light,
+shadows, Phong shading, OpenGL equation, 1 spp) at 512x512 and 1024x1024; (b)
+``benchmarks/scenes/glass.toml`` (the same with a glass sphere, Snell, depth 8); (c)
+``configs/teapot_gallery.toml``. Each frame: median of 5 renders after a warm-up. The rays of one
+frame are recorded as they are cast (``Tracer.recording``) and re-cast by the backend alone in the
+same process (median of 5): ``ratio = frame / rays``. Peak memory is the process's maximum RSS
+(``resource.getrusage``), so it is a high-water mark over the whole run, in MiB.
+Also: opaque scene (a) with transparency features switched on (``transmission = "snell"``,
+``max_depth = 16``) against the same scene without them (issue 4: at most 1.05x).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import resource
+import statistics
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from raylab.config import load_scene  # noqa: E402
+from raylab.render import render  # noqa: E402
+
+
+def median(fn, repeats=5):
+    fn()
+    times = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - start)
+    return statistics.median(times)
+
+
+def measure(name, scene, repeats=5):
+    frame_s = median(lambda: render(scene), repeats)
+    batches = []
+    result = render(scene, record_rays=batches, keep_tracer=True)
+    rays_s = median(lambda: result.tracer.cast_only(batches), repeats)
+    result.tracer.close()
+    stats = result.stats
+    total_rays = stats["rays_total"]
+    return {
+        "scene": name,
+        "size": f"{stats['width']}x{stats['height']}",
+        "backend": stats["backend"],
+        "threads": stats["threads"],
+        "frame_s": frame_s,
+        "backend_rays_s": rays_s,
+        "ratio_frame_to_rays": frame_s / rays_s if rays_s > 0 else None,
+        "rays": stats["rays"],
+        "mrays_per_s": total_rays / frame_s / 1e6,
+        "stages_s": {k: round(v, 5) for k, v in stats["seconds"].items()},
+        "peak_rss_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+    }
+
+
+def main(argv=None) -> int:
+    quick = "--quick" in (argv or sys.argv[1:])
+    direct = load_scene(ROOT / "benchmarks/scenes/direct.toml")
+    glass = load_scene(ROOT / "benchmarks/scenes/glass.toml")
+    gallery = load_scene(ROOT / "configs/teapot_gallery.toml")
+    from dataclasses import replace
+
+    def sized(scene, w, h):
+        return replace(scene, camera=replace(scene.camera, width=w, height=h))
+
+    runs = [("a direct", sized(direct, 512, 512)), ("b glass", sized(glass, 512, 512))]
+    if not quick:
+        runs += [("a direct", sized(direct, 1024, 1024)), ("c teapots", gallery)]
+    rows = [measure(name, scene) for name, scene in runs]
+    featured = sized(direct, 512, 512).with_render(transmission="snell", max_depth=16)
+    plain_s = median(lambda: render(sized(direct, 512, 512)))
+    featured_s = median(lambda: render(featured))
+    overhead = {"plain_s": plain_s, "with_transparency_features_s": featured_s, "ratio": featured_s / plain_s}
+    print(f"machine: {platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}")
+    print(f"{'scene':10s} {'size':>9s} {'backend':>8s} {'frame s':>8s} {'rays s':>7s} {'ratio':>6s} "
+          f"{'Mrays/s':>8s} {'peak MiB':>8s}  stages")
+    for r in rows:
+        stages = " ".join(f"{k}={v:.3f}" for k, v in r["stages_s"].items() if k != "total")
+        print(f"{r['scene']:10s} {r['size']:>9s} {r['backend']:>8s} {r['frame_s']:8.3f} {r['backend_rays_s']:7.3f} "
+              f"{r['ratio_frame_to_rays']:6.2f} {r['mrays_per_s']:8.1f} {r['peak_rss_mib']:8.0f}  {stages}")
+    print(f"opaque scene (a) 512x512 with transparency features on / off: {overhead['ratio']:.3f}x "
+          f"({featured_s:.4f} s / {plain_s:.4f} s)")
+    out = ROOT / "results" / "bench_frames.json"
+    out.parent.mkdir(exist_ok=True)
+    out.write_text(json.dumps({"machine": {"cores": os.cpu_count(), "arch": platform.machine()},
+                               "frames": rows, "transparency_features_overhead": overhead}, indent=2))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
