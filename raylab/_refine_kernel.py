@@ -11,11 +11,11 @@ import numba
 import numpy as np
 
 
-@numba.njit(parallel=True, cache=True, fastmath=False)
+@numba.njit(cache=True, fastmath=False)
 def refine(t, prim, geom, u, v, face_offset, faces, vertices, face_normals, face_extent, gamma,
            t_out, position, ng, uu, vv, face_out, error):
     n = t.shape[0]
-    for i in numba.prange(n):
+    for i in range(n):
         p = prim[i]
         if p < 0:
             t_out[i] = np.inf
