@@ -276,8 +276,9 @@ def _cached_lighting(frame, obj, side, kind, needed):
 def _shadow_visibility(frame, points, ng, error, light):
     """Visibility in [0, 1] of ``light`` from each point (1: unoccluded).
 
-    Opaque occluders block the light; each transparent occluder (t < 1) scales it by ``1 − t``
-    (the same rule in every transmission mode). Origins are pushed past the hit's error bound
+    Opaque occluders block the light; each transparent surface crossed (t < 1) scales it by
+    ``1 − t``, so a closed glass object passes ``(1 − t)²`` (entering and leaving), the same rule
+    in every transmission mode. Origins are pushed past the hit's error bound
     along ``ng``, on the light's side; the ray stops short of a positional light by the light
     position's own error bound.
     """
@@ -300,7 +301,8 @@ def _shadow_visibility(frame, points, ng, error, light):
 
 
 def _transmitted_visibility(frame, origins, directions, tfar):
-    """Shadow rays through transparent occluders: visibility ∏ (1 − t_k), 0 past an opaque one."""
+    """Shadow rays through transparent surfaces: visibility ∏ (1 − t_k) over the surfaces crossed,
+    0 past an opaque one or past ``max_depth + 1`` transparent surfaces."""
     vis = np.ones(origins.shape[0])
     alive = np.arange(origins.shape[0])
     o = origins.copy()
