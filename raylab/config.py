@@ -460,7 +460,10 @@ def _material(t_parent: _Table, name: str, fallback=None):
         else:
             changes["ior"] = t.number("ior", lo=0.0, lo_open=True, hi=100.0)
     t.done()
-    return replace(base, **changes)
+    try:
+        return replace(base, **changes)
+    except ValueError as exc:  # a combination the Material itself refuses
+        raise ConfigError(t.source, t.path, value, str(exc)) from None
 
 
 def _rotation_deg(angles) -> np.ndarray:

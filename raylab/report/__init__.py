@@ -120,6 +120,8 @@ def write_report(run_dir: str | os.PathLike) -> Path:
     figures_dir.mkdir(exist_ok=True)
 
     names = [str(r["variant"]) for r in rows]
+    is_ref = [bool(r.get("is_reference", r["variant"] == reference)) for r in rows]
+    per_group = bool(table.get("reference_per"))
     times = np.array([_float(r["seconds_median"]) for r in rows])
     err_name = error_metric(table)
     errors = np.array([_float(r[err_name]) for r in rows]) if err_name else np.full(len(rows), np.nan)
@@ -127,12 +129,13 @@ def write_report(run_dir: str | os.PathLike) -> Path:
 
     stage_cols = sorted({k for r in rows for k in r if k.startswith("seconds.")})
     ray_cols = sorted({k for r in rows for k in r if k.startswith("rays.")})
-    columns = ["variant", *metric_names, "seconds_median", *stage_cols, *ray_cols, "pareto"]
+    columns = ["variant", *(["reference"] if per_group else []), *metric_names, "seconds_median", *stage_cols,
+               *ray_cols, "pareto"]
     body = [
         [_fmt(r.get(c, "")) for c in columns[:-1]] + ["yes" if front[i] else ""]
         for i, r in enumerate(rows)
     ]
-    classes = [" ".join(c for c, on in (("reference", r["variant"] == reference), ("pareto", front[i])) if on)
+    classes = [" ".join(c for c, on in (("reference", is_ref[i]), ("pareto", front[i])) if on)
                for i, r in enumerate(rows)]
 
     png = {r["stem"]: (run_dir / f"{r['stem']}.png").read_bytes() for r in rows}
@@ -142,17 +145,19 @@ def write_report(run_dir: str | os.PathLike) -> Path:
         bits = [f"{m} = {_fmt(_float(r[m]))}" for m in metric_names]
         bits.append(f"{_fmt(times[i])} s")
         brief = ([f"{err_name} = {_fmt(errors[i])}"] if err_name else []) + [f"{_fmt(times[i])} s"]
-        if r["variant"] == reference:
+        if is_ref[i]:
             bits.insert(0, "reference")
             brief.insert(0, "reference")
+        elif per_group:
+            bits.insert(0, f"against {r.get('reference', reference)}")
         captions.append(", ".join(bits))
         short.append(", ".join(brief))
 
     exp = resolved.get("experiment", {})
     figure_list: list[tuple[str, str, bytes]] = []
     if err_name:
-        pareto = _figures.pareto_png(names, times, errors, error_label=err_name, reference=reference,
-                                     title=name)
+        pareto = _figures.pareto_png(names, times, errors, error_label=err_name,
+                                     reference=[n for n, r in zip(names, is_ref) if r], title=name)
         output.write_bytes(figures_dir / "pareto.png", pareto)
         figure_list.append((f"{err_name} against median render time; red: Pareto front", "figures/pareto.png",
                             pareto))
@@ -163,7 +168,7 @@ def write_report(run_dir: str | os.PathLike) -> Path:
         captions=short,
     )
     output.write_bytes(figures_dir / "grid.png", grid)
-    n_fig_cols = 1 + len(metric_names) + 1
+    n_fig_cols = 1 + int(per_group) + len(metric_names) + 1
     table_fig = _figures.table_png(
         [*columns[:n_fig_cols], "pareto"], [[*row[:n_fig_cols], row[-1]] for row in body], title=name
     )
@@ -190,8 +195,10 @@ def write_report(run_dir: str | os.PathLike) -> Path:
         "experiment file": provenance.get("experiment_file", ""),
         "scene file": provenance.get("scene_file", ""),
     }
+    ref_text = (f"one reference per level of {', '.join(map(str, table['reference_per']))} "
+                f"(the variant with {reference}'s other levels; column 'reference')" if per_group else str(reference))
     notes = [
-        f"Reference: {reference}. Metrics in linear RGB against the reference "
+        f"Reference: {ref_text}. Metrics in linear RGB against the reference "
         f"(PSNR data range {exp.get('data_range', '?')}); CIEDE2000 and FLIP on the images clipped to "
         "[0, 1] as an sRGB display shows them. Error maps: FLIP per pixel, magma colour map, 0 (black) "
         "to 1 (white).",
@@ -205,11 +212,17 @@ def write_report(run_dir: str | os.PathLike) -> Path:
     ]
     figure_list.append(("variants (top) and FLIP error maps (below)", "figures/grid.png", grid))
     for i, entry in enumerate(exp.get("analysis", [])):
-        if isinstance(entry, dict) and entry.get("type") == "scanline_profile":
-            png_bytes, caption = _scanline_figure(run_dir, resolved, entry, reference, name)
-            fname = f"figures/scanline_profile_{i}.png"
-            output.write_bytes(run_dir / fname, png_bytes)
-            figure_list.append((caption, fname, png_bytes))
+        kind = entry.get("type") if isinstance(entry, dict) else entry
+        if kind not in _ANALYSIS_FIGURES:
+            raise ValueError(f"{run_dir}: analysis {i} has unknown type {kind!r}; known: {sorted(_ANALYSIS_FIGURES)}")
+        try:
+            png_bytes, caption, data = _ANALYSIS_FIGURES[kind](run_dir, resolved, table, entry, name)
+        except Exception as exc:  # a failing analysis is an error: say which one
+            raise RuntimeError(f"{run_dir}: analysis {i} ({kind}) failed: {exc}") from exc
+        fname = f"figures/{kind}_{i}.png"
+        output.write_bytes(run_dir / fname, png_bytes)
+        output.write_json(run_dir / f"figures/{kind}_{i}.json", _json_safe({"analysis": entry, "data": data}))
+        figure_list.append((caption, fname, png_bytes))
     if stages_fig is not None:
         figure_list.append(("median seconds per render stage", "figures/stages.png", stages_fig))
     figure_list.append(("results table", "figures/table.png", table_fig))
@@ -221,21 +234,142 @@ def write_report(run_dir: str | os.PathLike) -> Path:
     return output.write_text(run_dir / "report.html", page)
 
 
-def _scanline_figure(run_dir: Path, resolved: dict, entry: dict, reference, title: str) -> tuple[bytes, str]:
+def _json_safe(obj: Any) -> Any:
+    from raylab.experiment import _json_safe as safe
+
+    return safe(obj)
+
+
+def _scanline_figure(run_dir: Path, resolved: dict, table: dict, entry: dict, title: str):
     """The ``scanline_profile`` analysis from the variants' stored linear images."""
     from raylab.analysis import scanline_profile
 
     stems = {v["name"]: v["stem"] for v in resolved["variants"]}
-    series, row = [], 0
+    series, row, data = [], 0, {}
     for vname in entry["variants"]:
         image = np.load(run_dir / f"{stems[vname]}.npy", allow_pickle=False)
         row = min(image.shape[0] - 1, math.floor(entry["row_fraction"] * image.shape[0]))  # 0.5 -> H // 2
         x, intensity, derivative = scanline_profile(image, row, channel=entry["channel"])
         series.append((vname, x, intensity, derivative))
-    png_bytes = _figures.scanline_png(series, row=row, channel=entry["channel"], reference=reference, title=title)
+        data[vname] = {"intensity": intensity, "derivative": derivative}
+    png_bytes = _figures.scanline_png(series, row=row, channel=entry["channel"], reference=table.get("reference"),
+                                      title=title, log_y=entry.get("log_y", False))
     caption = (f"scanline profile of row {row} ({entry['channel']}, linear) and its derivative: "
                "Gouraud's Mach bands show as jumps of the derivative at facet edges")
-    return png_bytes, caption
+    return png_bytes, caption, {"row": row, "series": data}
+
+
+def _level_value(level: str) -> float:
+    try:
+        return float(level)
+    except ValueError:
+        return math.nan
+
+
+def _sweep_figure(run_dir: Path, resolved: dict, table: dict, entry: dict, title: str):
+    """The ``sweep`` analysis: a metric and the time against one grid axis, one line per other levels."""
+    rows = table["rows"]
+    x_axis = entry["x"]
+    metric = entry.get("metric") or error_metric(table)
+    if metric is None:
+        raise ValueError("no lower-is-better metric measured to sweep")
+    axes = [a for a in table.get("axes", []) if a != x_axis]
+    grid_rows = [r for r in rows if x_axis in (r.get("levels") or {})]
+    if not grid_rows:
+        raise ValueError(f"no variant has a level on axis {x_axis!r}")
+    x_levels: list[str] = []
+    for v in resolved["variants"]:  # config order
+        level = (v.get("levels") or {}).get(x_axis)
+        if level is not None and level not in x_levels:
+            x_levels.append(level)
+    numeric = all(math.isfinite(_level_value(lv)) for lv in x_levels)
+    positions = {lv: (_level_value(lv) if numeric else float(i)) for i, lv in enumerate(x_levels)}
+    seconds = {r["variant"]: _float(r["seconds_median"]) for r in rows}
+    series: dict[str, dict[str, list]] = {}
+    for r in grid_rows:
+        key = ",".join(f"{a}={r['levels'][a]}" for a in axes if a in r["levels"]) or metric
+        s = series.setdefault(key, {"level": [], "x": [], "metric": [], "seconds": [], "time_ratio": []})
+        ref_time = seconds.get(r.get("reference", table.get("reference")), math.nan)
+        s["level"].append(r["levels"][x_axis])
+        s["x"].append(positions[r["levels"][x_axis]])
+        s["metric"].append(_float(r[metric]))
+        s["seconds"].append(seconds[r["variant"]])
+        s["time_ratio"].append(seconds[r["variant"]] / ref_time if ref_time > 0 else math.nan)
+    slopes = {}
+    if entry.get("fit_slope"):
+        if not numeric:
+            raise ValueError(f"fit_slope needs numeric levels on axis {x_axis!r}, got {x_levels}")
+        for key, s in series.items():
+            x = np.asarray(s["x"], float)
+            y = np.asarray(s["metric"], float)
+            ok = (x > 0) & (y > 0) & np.isfinite(y)
+            if ok.sum() >= 2:
+                slopes[key] = float(np.polyfit(np.log(x[ok]), np.log(y[ok]), 1)[0])
+    png_bytes = _figures.sweep_png(series, x_label=x_axis, metric=metric, tick_labels=None if numeric else x_levels,
+                                   log_x=entry.get("log_x", False), log_y=entry.get("log_y", True),
+                                   time=entry.get("time", "ratio"), slopes=slopes, title=title)
+    caption = f"{metric} (top) and median render time (bottom) against {x_axis}, one line per {', '.join(axes) or 'run'}"
+    if entry.get("time", "ratio") == "ratio":
+        caption += "; time as a ratio to the time of the variant's reference"
+    if slopes:
+        caption += "; fitted log-log slopes: " + ", ".join(f"{k}: {v:.3g}" for k, v in slopes.items())
+    return png_bytes, caption, {"metric": metric, "series": series, "slopes": slopes}
+
+
+def _blinn_fit_figure(run_dir: Path, resolved: dict, table: dict, entry: dict, title: str):
+    """The ``blinn_fit`` analysis: Blinn-Phong exponent fitted to each Phong exponent and view angle."""
+    from raylab.analysis import fit_blinn_exponent
+
+    fits = [[fit_blinn_exponent(n, v, domain=entry["domain"]) for v in entry["view_angles_deg"]]
+            for n in entry["phong_exponents"]]
+    exponents = np.array([[f.exponent for f in row] for row in fits])
+    resid = np.array([[f.residual_rms for f in row] for row in fits])
+    resid0 = np.array([[f.residual_rms_unfitted for f in row] for row in fits])
+    png_bytes = _figures.blinn_fit_png(entry["phong_exponents"], entry["view_angles_deg"], exponents, resid, resid0,
+                                       domain=entry["domain"], title=title)
+    parts = []
+    for n, row in zip(entry["phong_exponents"], exponents):
+        parts.append(f"n = {n:g}: n' = " + ", ".join(f"{e:.4g}" for e in row))
+    caption = (f"Blinn-Phong exponent n' fitted by least squares to the Phong lobe (light directions over the "
+               f"{entry['domain']}) at view angles {', '.join(f'{v:g}' for v in entry['view_angles_deg'])} degrees: "
+               + "; ".join(parts))
+    data = {"phong_exponents": entry["phong_exponents"], "view_angles_deg": entry["view_angles_deg"],
+            "blinn_exponents": exponents, "residual_rms": resid, "residual_rms_unfitted": resid0}
+    return png_bytes, caption, data
+
+
+def _spot_polar_figure(run_dir: Path, resolved: dict, table: dict, entry: dict, title: str):
+    """The ``spot_polar`` analysis: goniometric diagrams of the course's spot."""
+    from raylab.analysis import spot_polar_diagram
+
+    gamma = np.linspace(-np.pi, np.pi, 1441)
+    values = spot_polar_diagram(np.asarray(entry["exponents"], float), gamma, entry["cutoff_deg"])
+    # Half-intensity angle read off each sampled curve (first crossing of 1/2 from the axis).
+    half = []
+    front = gamma >= 0
+    for row in values:
+        g, i = gamma[front], row[front]
+        below = np.flatnonzero(i < 0.5)
+        if below.size == 0 or below[0] == 0:
+            half.append(math.nan)
+            continue
+        k = below[0]
+        t = (i[k - 1] - 0.5) / (i[k - 1] - i[k])
+        half.append(float(np.degrees(g[k - 1] + t * (g[k] - g[k - 1]))))
+    png_bytes = _figures.spot_polar_png(entry["exponents"], gamma, values, half_angles_deg=half,
+                                        cutoff_deg=entry["cutoff_deg"], title=title)
+    caption = (f"goniometric diagrams of cos^c(gamma) inside a {entry['cutoff_deg']:g} degree cutoff; "
+               "half-intensity angles: " + ", ".join(f"c = {c:g}: {h:.3g} deg" for c, h in zip(entry["exponents"], half)))
+    return png_bytes, caption, {"exponents": entry["exponents"], "half_intensity_deg": half}
+
+
+#: analysis type -> figure function(run_dir, resolved, table, entry, title) -> (png, caption, data)
+_ANALYSIS_FIGURES = {
+    "scanline_profile": _scanline_figure,
+    "sweep": _sweep_figure,
+    "blinn_fit": _blinn_fit_figure,
+    "spot_polar": _spot_polar_figure,
+}
 
 
 def write_index(root: str | os.PathLike, run_dirs) -> Path:

@@ -53,7 +53,7 @@ class Material:
     specular : (3,) float, default (0, 0, 0)
         ``GL_SPECULAR`` reflectance (``k_s``).
     shininess : float, default 0
-        ``GL_SHININESS``, the specular exponent ``n``, on GL's 0..128 scale.
+        ``GL_SHININESS``, the specular exponent ``n`` (GL's scale: 0..128; raylab accepts larger).
     transparency : float, default 1
         The course's ``t`` in ``I = t I_t + (1 - t) I_f``: 1 = opaque, 0 = fully
         transparent (the same convention as MTL's ``d``).
@@ -66,7 +66,7 @@ class Material:
     Raises
     ------
     ValueError
-        A colour that is not a finite RGB triple, shininess outside [0, 128],
+        A colour that is not a finite RGB triple, a negative or infinite shininess,
         transparency outside [0, 1], or an IOR that is not finite and > 0.
 
     References
@@ -87,8 +87,8 @@ class Material:
         for field in ("emission", "ambient", "diffuse", "specular"):
             object.__setattr__(self, field, _rgb(field, getattr(self, field)))
         shininess = float(self.shininess)
-        if not 0.0 <= shininess <= 128.0:
-            raise ValueError(f"material shininess must lie in [0, 128] (OpenGL), got {self.shininess!r}")
+        if not (0.0 <= shininess < float("inf")):
+            raise ValueError(f"material shininess must be a finite number >= 0, got {self.shininess!r}")
         object.__setattr__(self, "shininess", shininess)
         t = float(self.transparency)
         if not 0.0 <= t <= 1.0:
@@ -253,12 +253,11 @@ def material_from_mtl(mtl: Mapping[str, object], name: str | None = None) -> Mat
     Notes
     -----
     - ``Ka, Kd, Ks, Ke`` -> ambient, diffuse, specular, emission (one value means grey).
-    - ``Ns`` -> ``shininess = min(Ns, 128)``. ``Ns`` (0..1000) and ``GL_SHININESS``
-      (0..128) are the same quantity, the exponent of the specular cosine lobe; so the
-      exponent is kept as it is and only clamped to GL's maximum. Rescaling by
-      ``128/1000`` would instead widen every highlight (``Ns = 100`` would become a dull
-      ``12.8``); with the clamp every ``Ns <= 128`` renders exactly as written and only
-      the sharpest highlights (``Ns > 128``) are blunted to GL's limit.
+    - ``Ns`` -> ``shininess = Ns``. ``Ns`` (0..1000) and ``GL_SHININESS`` (GL: 0..128) are
+      the same quantity, the exponent of the specular cosine lobe, so the exponent is kept
+      as written. Rescaling by ``128/1000`` would instead widen every highlight (``Ns = 100``
+      would become a dull ``12.8``). raylab accepts exponents above GL's 128 (the course's
+      own example uses 1000); a GL program would have to clamp them.
     - ``d`` -> ``transparency`` (``d = 1`` opaque, ``d = 0`` fully transparent, the
       course's ``t`` convention). ``Tr`` (written by some exporters) means ``1 - d`` and
       is used only when ``d`` is absent.
@@ -272,7 +271,7 @@ def material_from_mtl(mtl: Mapping[str, object], name: str | None = None) -> Mat
     --------
     >>> m = material_from_mtl({"Kd": "0.5 0.4 0.3", "Ns": 250.0, "d": 0.5, "Ni": 1.5})
     >>> m.diffuse, m.shininess, m.transparency, m.ior
-    ((0.5, 0.4, 0.3), 128.0, 0.5, 1.5)
+    ((0.5, 0.4, 0.3), 250.0, 0.5, 1.5)
     """
     kwargs: dict[str, object] = {}
     for key, field in (("Ka", "ambient"), ("Kd", "diffuse"), ("Ks", "specular"), ("Ke", "emission")):
@@ -282,7 +281,7 @@ def material_from_mtl(mtl: Mapping[str, object], name: str | None = None) -> Mat
         ns = _mtl_scalar("Ns", mtl["Ns"])
         if ns < 0:
             raise ValueError(f"MTL Ns must be >= 0, got {mtl['Ns']!r}")
-        kwargs["shininess"] = min(ns, 128.0)
+        kwargs["shininess"] = ns
     if "d" in mtl:
         kwargs["transparency"] = _mtl_scalar("d", mtl["d"])
     elif "Tr" in mtl:

@@ -124,9 +124,13 @@ def _pow_clamped(base: np.ndarray, exponent: np.ndarray) -> np.ndarray:
 
     ``0 ** 0 = 1`` (C99 / GLSL ``pow``), ``0 ** e = 0`` for ``e > 0``, ``0 ** e = inf``
     for ``e < 0`` (an exponent outside the documented range), ``1 ** e = 1``.
+
+    The bases are cosines: a rounded dot product of unit vectors can exceed 1 by a few ulps
+    (float32: 1 + 2^-23), which a large exponent amplifies past 1 (1.0000001^1e4 = 1.001), so
+    the base is clamped to <= 1 first and the factor stays in [0, 1].
     """
     with np.errstate(divide="ignore", over="ignore", invalid="ignore", under="ignore"):
-        return np.power(base, exponent)
+        return np.power(np.minimum(base, base.dtype.type(1)), exponent)
 
 
 def _cos_deg(angle_deg: np.ndarray) -> np.ndarray:

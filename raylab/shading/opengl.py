@@ -47,7 +47,7 @@ def _floats(name: str, value, n: int) -> tuple[float, ...]:
 
 def _scalar(name: str, value, lo: float, hi: float) -> float:
     v = float(value)
-    if not lo <= v <= hi:
+    if not (lo <= v <= hi and np.isfinite(v)):
         raise ValueError(f"{name} must lie in [{lo}, {hi}], got {value!r}")
     return v
 
@@ -134,12 +134,14 @@ class GLMaterial:
     emission : (4,) float, default (0, 0, 0, 1)
         ``GL_EMISSION``, RGBA.
     shininess : float, default 0
-        ``GL_SHININESS``, the specular exponent, in [0, 128].
+        ``GL_SHININESS``, the specular exponent, >= 0. GL accepts [0, 128] only
+        (``GL_INVALID_VALUE`` beyond); raylab accepts larger exponents (the course's own
+        example uses 1000), so check the range yourself when mirroring a GL program.
 
     Raises
     ------
     ValueError
-        Wrong length, non-finite value, or shininess outside [0, 128].
+        Wrong length, non-finite value, or negative shininess.
 
     References
     ----------
@@ -155,7 +157,7 @@ class GLMaterial:
     def __post_init__(self):
         for name in ("ambient", "diffuse", "specular", "emission"):
             object.__setattr__(self, name, _floats(name, getattr(self, name), 4))
-        object.__setattr__(self, "shininess", _scalar("shininess", self.shininess, 0.0, 128.0))
+        object.__setattr__(self, "shininess", _scalar("shininess", self.shininess, 0.0, float("inf")))
 
 
 class _MaterialArrays(NamedTuple):

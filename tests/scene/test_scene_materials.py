@@ -86,7 +86,7 @@ class TestMaterial:
     @pytest.mark.parametrize(
         "kwargs, field",
         [
-            ({"shininess": 129.0}, "shininess"),
+            ({"shininess": float("inf")}, "shininess"),
             ({"shininess": -1.0}, "shininess"),
             ({"transparency": 1.5}, "transparency"),
             ({"ior": 0.0}, "ior"),
@@ -125,8 +125,8 @@ class TestMtl:
         assert m.transparency == 0.25  # d = 0.25: mostly transparent, t convention
         assert m.ior == 1.45
 
-    def test_ns_clamped_to_gl_range(self):
-        assert material_from_mtl({"Ns": 1000}).shininess == 128.0
+    def test_ns_is_kept_as_the_exponent(self):
+        assert material_from_mtl({"Ns": 1000}).shininess == 1000.0
         assert material_from_mtl({"Ns": "128.0"}).shininess == 128.0
         assert material_from_mtl({"Ns": 0}).shininess == 0.0
 

@@ -110,9 +110,12 @@ class TestParameters:
             GLLight(**kwargs)
 
     def test_material_rejects_shininess_out_of_range(self):
-        with pytest.raises(ValueError, match="shininess"):
-            GLMaterial(shininess=128.5)
+        # raylab accepts exponents beyond GL's 128 (documented); negative or infinite ones are errors
+        for bad in (-0.5, float("inf"), float("nan")):
+            with pytest.raises(ValueError, match="shininess"):
+                GLMaterial(shininess=bad)
         assert GLMaterial(shininess=128).shininess == 128.0
+        assert GLMaterial(shininess=1000.0).shininess == 1000.0
 
 
 # --------------------------------------------------------------------------- each term in turn

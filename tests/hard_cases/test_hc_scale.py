@@ -1,0 +1,96 @@
+"""Hard cases of position and scale: the same scene 10^5 from the origin, and at 10^-4 and 10^4 scale."""
+
+import copy
+
+import numpy as np
+import pytest
+
+SHADING = ("flat", "gouraud", "phong", "exact")
+
+
+def _unit_scene(hc, shading, precision="float32"):
+    ball = hc.ball(shading, subdivisions=3, translate=[0.0, 0.0, 0.0])
+    floor = hc.floor(shading, size=6.0, y=-1.0, segments=2)
+    # A directional light (scale-free: no attenuation) casting the ball's shadow onto the floor.
+    lights = [{"position": [0.4, 1.0, 0.3, 0.0]}]
+    return hc.scene([ball, floor], lights, cam=hc.camera(position=(0.0, 1.5, 4.0), look_at=(0.0, -0.3, 0.0),
+                                                          size=32), precision=precision)
+
+
+def _transformed(doc, scale=1.0, offset=(0.0, 0.0, 0.0)):
+    """x -> scale·x + offset applied to every object, the camera (lights are directional)."""
+    doc = copy.deepcopy(doc)
+    off = np.asarray(offset, dtype=np.float64)
+    move = lambda p: [float(v) for v in scale * np.asarray(p, dtype=np.float64) + off]  # noqa: E731
+    cam = doc["camera"]
+    cam["position"], cam["look_at"] = move(cam["position"]), move(cam["look_at"])
+    for obj in doc["objects"]:
+        obj["translate"] = move(obj.get("translate", [0.0, 0.0, 0.0]))
+        obj["scale"] = scale
+    return doc
+
+
+def _stable(result, image, spread_max):
+    """Pixels whose 3x3 neighbourhood is one object with colour varying < spread_max (not an edge)."""
+    ids = np.pad(result.object_id, 1, mode="edge")
+    img = np.pad(image, ((1, 1), (1, 1), (0, 0)), mode="edge")
+    h, w = result.object_id.shape
+    same = np.ones((h, w), bool)
+    spread = np.zeros((h, w))
+    for dy in range(3):
+        for dx in range(3):
+            same &= ids[dy:dy + h, dx:dx + w] == result.object_id
+            spread = np.maximum(spread, np.abs(img[dy:dy + h, dx:dx + w] - image).max(axis=-1))
+    return same & (spread < spread_max)
+
+
+def _compare(hc, doc, moved, tol, max_fraction, shading):
+    ref = hc.run(doc)
+    ref_image = hc.check(ref)
+    image = hc.check(hc.run(moved))
+    diff = np.abs(image - ref_image).max(axis=-1)
+    # Flat regions (floor interior, lit or in shadow): exactly where acne would show. Must agree.
+    flat = _stable(ref, ref_image, 0.05)
+    assert flat.sum() > 0.4 * flat.size
+    assert diff[flat].max() <= tol, diff[flat].max()
+    # Smooth regions (the ball's gradients too). Flat shading has a colour step at every facet
+    # edge, which a sub-pixel shift can flip: there only a fraction may differ.
+    smooth = _stable(ref, ref_image, 0.2)
+    if shading == "flat":
+        assert np.mean(diff[smooth] > tol) <= max_fraction, np.mean(diff[smooth] > tol)
+    else:
+        assert diff[smooth].max() <= tol, diff[smooth].max()
+    # Over the whole frame only silhouette / shadow-edge / facet-edge pixels may flip.
+    assert np.mean(diff > tol) <= 3 * max_fraction, np.mean(diff > tol)
+
+
+@pytest.mark.parametrize("shading", SHADING)
+def test_translated_1e5(hc, shading):
+    """At |x| = 1e5 a float32 (Embree's vertices, ray origins) has a spacing of 2^-7 = 0.0078.
+
+    Derivation of the tolerance: vertices and origins move by up to 0.0039 (half a spacing), so
+    hit points, normals (exact mode: p - centre on a unit ball) and light directions are off by
+    up to ~0.01, and shading (|dI/dn| <= kd + ks·shininess·... ~ 1) by about 0.01 on a smooth
+    surface. Stable pixels must agree within 0.03; silhouette and shadow-edge pixels can flip
+    (the edge itself moves by 0.004 units, 1/25 of a pixel here), at most 15% of the image
+    (measured: 3% flat, 29% of pixels differ by > 1e-4 but < 0.03 in the smooth modes).
+    Shading runs in float64 here: float32 shading at 1e5 would cancel p - light to 0.0078 too,
+    which is the same bound, so both precisions are tested.
+    """
+    for precision in ("float64", "float32"):
+        doc = _unit_scene(hc, shading, precision)
+        _compare(hc, doc, _transformed(doc, offset=(1e5, 1e5, 1e5)), tol=0.03, max_fraction=0.05, shading=shading)
+
+
+@pytest.mark.parametrize("scale", [1e-4, 1e4])
+@pytest.mark.parametrize("shading", SHADING)
+def test_scaled(hc, shading, scale):
+    """Floating point is scale-invariant (relative spacing 2^-24 at any exponent), so a scene scaled
+    by 1e-4 or 1e4 must give the unit image up to rounding: any fixed epsilon would show here.
+
+    Tolerance: positions carry a relative error of a few 2^-24; shading errors ~1e-6. Scaling by
+    1e-4 / 1e4 is not exact in binary, so vertices differ by 1 ulp: 1e-4 is a generous bound on
+    stable pixels; at most 1% of pixels (edges hit by a 1-ulp shift) may differ more.
+    """
+    doc = _unit_scene(hc, shading)
+    _compare(hc, doc, _transformed(doc, scale=scale), tol=1e-4, max_fraction=0.01, shading=shading)

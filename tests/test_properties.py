@@ -1,0 +1,115 @@
+"""Property-based tests over random scenes: finite, in range, deterministic, invariant to what must
+not matter (a switched-off light, an object no ray reaches)."""
+
+import copy
+
+import numpy as np
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from raylab.config import scene_from_dict
+from raylab.render import render
+
+SETTINGS = settings(derandomize=True, deadline=None, max_examples=12,
+                    suppress_health_check=[HealthCheck.too_slow])
+
+unit = st.floats(0.0, 1.0, allow_nan=False)
+colour = st.lists(unit, min_size=3, max_size=3)
+coord = st.floats(-2.0, 2.0, allow_nan=False)
+SHAPES = [
+    {"type": "sphere", "radius": 0.6, "subdivisions": 2},
+    {"type": "uv_sphere", "radius": 0.5, "segments": 12, "rings": 6},
+    {"type": "box", "size": [0.8, 0.6, 0.9]},
+    {"type": "cylinder", "radius": 0.4, "height": 0.9, "sections": 12},
+    {"type": "torus", "major_radius": 0.6, "minor_radius": 0.2},
+    {"type": "plane", "size": [3.0, 3.0], "segments": 2},
+]
+
+
+@st.composite
+def objects(draw, index):
+    material = {"ambient": draw(colour), "diffuse": draw(colour), "specular": draw(colour),
+                "emission": [x * 0.2 for x in draw(colour)], "shininess": draw(st.floats(0.0, 128.0)),
+                "transparency": draw(st.sampled_from([1.0, 1.0, 0.0, 0.5, draw(unit)])),
+                "ior": draw(st.floats(1.0, 3.0))}
+    return {"name": f"o{index}", "shape": draw(st.sampled_from(SHAPES)),
+            "translate": [draw(coord), draw(coord) * 0.5, draw(coord) * 0.5],
+            "rotate_deg": [draw(st.floats(-180, 180)) for _ in range(3)],
+            "scale": draw(st.floats(0.3, 1.5)),
+            "shading": draw(st.sampled_from(["flat", "gouraud", "phong", "exact"])),
+            "material": material}
+
+
+@st.composite
+def lights(draw):
+    light = {"position": [draw(coord), draw(coord) + 1.0, draw(coord) + 2.0, draw(st.sampled_from([0.0, 1.0]))],
+             "ambient": [x * 0.3 for x in draw(colour)], "diffuse": draw(colour), "specular": draw(colour),
+             "shadows": draw(st.booleans())}
+    if light["position"][:3] == [0.0, 0.0, 0.0]:
+        light["position"][1] = 1.0
+    if draw(st.booleans()):
+        light.update(spot_direction=[draw(coord), -1.0, draw(coord)], spot_exponent=draw(st.floats(0, 128)),
+                     spot_cutoff_deg=draw(st.floats(0.0, 90.0)))
+    if draw(st.booleans()):
+        light.update(linear_attenuation=draw(st.floats(0, 1)), quadratic_attenuation=draw(st.floats(0, 1)))
+    return light
+
+
+@st.composite
+def scenes(draw):
+    n = draw(st.integers(1, 3))
+    return {
+        "background": draw(colour),
+        "camera": {"position": [draw(coord), draw(coord) + 1.0, 5.0], "look_at": [0.0, 0.0, 0.0],
+                   "fov_deg": draw(st.floats(20.0, 70.0)), "width": 20, "height": 16,
+                   "spp": draw(st.sampled_from([1, 1, 4]))},
+        "render": {"transmission": draw(st.sampled_from(["blend", "snell", "fresnel"])),
+                   "max_depth": draw(st.integers(0, 4)), "shadows": draw(st.booleans()),
+                   "precision": draw(st.sampled_from(["float32", "float64"]))},
+        "light_model": {"ambient": [x * 0.3 for x in draw(colour)], "local_viewer": draw(st.booleans()),
+                        "two_side": draw(st.booleans()),
+                        "specular": draw(st.sampled_from(["blinn-phong", "phong"])),
+                        "attenuation": draw(st.sampled_from(["opengl", "none", "clamped-polynomial"])),
+                        "spot": draw(st.sampled_from(["opengl", "cone"]))},
+        "lights": [draw(lights()) for _ in range(draw(st.integers(1, 2)))],
+        "objects": [draw(objects(i)) for i in range(n)],
+    }
+
+
+def _render(doc):
+    return render(scene_from_dict(copy.deepcopy(doc), source="property"))
+
+
+@SETTINGS
+@given(scenes())
+def test_random_scene_finite_in_range_deterministic(doc):
+    """Every render is finite, within [0, 1] (each surface colour is clamped, blends are convex,
+    the background is in [0, 1]), and the same config gives identical bytes."""
+    first = _render(doc)
+    assert np.all(np.isfinite(first.image))
+    assert first.image.min() >= 0.0 and first.image.max() <= 1.0
+    second = _render(doc)
+    assert first.image.tobytes() == second.image.tobytes()
+    assert first.object_id.tobytes() == second.object_id.tobytes()
+
+
+@SETTINGS
+@given(scenes(), lights())
+def test_switched_off_light_contributes_nothing(doc, extra):
+    """A light with enabled = false gives the same image, bit for bit, as no light at all."""
+    with_off = copy.deepcopy(doc)
+    with_off["lights"].append(dict(extra, enabled=False))
+    assert _render(with_off).image.tobytes() == _render(doc).image.tobytes()
+
+
+@SETTINGS
+@given(scenes(), st.sampled_from(SHAPES))
+def test_unreachable_object_changes_nothing(doc, shape):
+    """A small opaque object 1000 units behind the camera is outside the view (fov < 90°, looking
+    at -z) and, 0.1 wide at that distance (1e-4 rad), practically outside every secondary ray:
+    the image must be unchanged, bit for bit. This also catches scene-extent-dependent epsilons."""
+    hidden = copy.deepcopy(doc)
+    cam = hidden["camera"]["position"]
+    hidden["objects"].append({"name": "hidden", "shape": shape, "scale": 0.1,
+                              "translate": [cam[0], cam[1], cam[2] + 1000.0], "material": {"transparency": 1.0}})
+    assert _render(hidden).image.tobytes() == _render(doc).image.tobytes()
