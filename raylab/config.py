@@ -69,6 +69,7 @@ class RenderOptions:
     precision: str = "float32"
     seed: int = 0
     band_rows: int = 0  # 0: about 2^18 rays per band
+    kernels: str = "compiled"  # "numpy": the model functions themselves (slower, same image)
 
 
 @dataclass(frozen=True)
@@ -354,6 +355,7 @@ def _render_options(t: _Table) -> RenderOptions:
         precision=t.choice("precision", PRECISION_CHOICES, d.precision),
         seed=t.number("seed", d.seed, lo=0, integer=True),
         band_rows=t.number("band_rows", d.band_rows, lo=0, hi=1 << 16, integer=True),
+        kernels=t.choice("kernels", ("compiled", "numpy"), d.kernels),
     )
     t.done()
     return options

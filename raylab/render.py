@@ -219,13 +219,21 @@ class _Frame:
 # Lighting at points
 # ---------------------------------------------------------------------------------------
 def _light_terms(frame, obj, side, points, normals, wo, li):
+    """One light's (ambient, diffuse + specular) terms at points, float64 (n, 3) each.
+
+    ``render.kernels = "compiled"`` runs the numba kernel (``shading.kernels``), tested equal
+    to the numpy model functions (``shading.opengl.light_terms``) that ``"numpy"`` runs.
+    """
+    dt = frame.dtype
+    args = (points.astype(dt), normals.astype(dt), np.asarray(wo, dtype=dt), frame.lights[li], obj.materials[side])
+    if frame.scene.render.kernels == "compiled":
+        from raylab.shading.kernels import light_terms_compiled
+
+        amb, direct = light_terms_compiled(*args, **obj.methods)
+        return amb.astype(np.float64, copy=False), direct.astype(np.float64, copy=False)
     from raylab.shading.opengl import light_terms
 
-    dt = frame.dtype
-    amb, dif, spe = light_terms(
-        points.astype(dt), normals.astype(dt), np.asarray(wo, dtype=dt), frame.lights[li],
-        obj.materials[side], **obj.methods,
-    )
+    amb, dif, spe = light_terms(*args, **obj.methods)
     return amb.astype(np.float64), (dif + spe).astype(np.float64)
 
 

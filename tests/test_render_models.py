@@ -104,3 +104,26 @@ def test_sphere_render_matches_the_formulas(light_name, specular, attenuation, s
     bad = err > 2e-5
     assert bad.sum() <= (3 if light_name == "spot" else 0), (bad.sum(), err.max())
     assert np.median(err) < 1e-6
+
+
+@pytest.mark.parametrize("shading", ["flat", "gouraud", "phong", "exact"])
+@pytest.mark.parametrize("precision", ["float32", "float64"])
+def test_compiled_kernels_render_the_numpy_models_image(shading, precision):
+    """One model, two executions: the numba kernel and the numpy functions give the same image."""
+    lights = [dict(LIGHTS["point"]), dict(LIGHTS["spot"]), dict(LIGHTS["directional"])]
+    images = []
+    for kernels in ("compiled", "numpy"):
+        doc = {
+            "camera": {"position": [0.0, 0.5, 3.5], "look_at": [0.0, 0.0, 0.0], "width": 48, "height": 40},
+            "render": {"precision": precision, "kernels": kernels},
+            "light_model": {"local_viewer": True, "two_side": True},
+            "lights": lights,
+            "objects": [
+                {"name": "s", "shape": {"type": "sphere", "subdivisions": 3}, "shading": shading, "material": "gold"},
+                {"name": "f", "shape": {"type": "plane", "size": [6.0, 6.0]}, "translate": [0.0, -1.0, 0.0],
+                 "material": "cyan_plastic", "shading": "flat" if shading == "exact" else shading},
+            ],
+        }
+        images.append(render(scene_from_dict(doc, source="t")).image)
+    tol = 1e-6 if precision == "float32" else 1e-12
+    np.testing.assert_allclose(images[0], images[1], rtol=0, atol=tol)

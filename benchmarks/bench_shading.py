@@ -1,0 +1,119 @@
+"""OpenGL light terms: numpy ``light_terms`` against the compiled ``light_terms_compiled``.
+
+Run: ``python benchmarks/bench_shading.py`` (prints a table; nothing is written).
+
+Workload: 512 x 512 = 262,144 float32 hit points on a unit sphere seen from +z (normals
+the sphere's, ``wo = (0, 0, 1)`` broadcast as the renderer passes it without a local
+viewer), two lights: a point light (``kc, kl, kq = 1, 0.1, 0.01``) and a spot (cutoff 30°,
+exponent 8), Blinn-Phong with shininess 32, OpenGL attenuation and spot. Per light the
+work is the renderer's: the ambient term and the diffuse + specular sum (numpy:
+``light_terms`` then ``dif + spe``). Median of 5 timed runs after one warm-up; the compiled
+kernel at 1 and 2 numba threads (numpy is single-threaded).
+
+Figures (2 cores shared with other sessions' jobs; three runs on a quiet machine, ms per
+frame for both lights, i.e. 524,288 point-light evaluations):
+
+    numpy light_terms (+ dif + spe), 1 thread    207 - 225 ms
+    compiled, 1 thread                           27.8 - 28.4 ms    7.4 - 7.9x numpy
+    compiled, 2 threads                          15.4 - 16.8 ms    12.8 - 14.5x numpy
+                                                                   (1.65 - 1.83x one thread)
+    max |compiled - numpy|  ambient 0, direct 2.4e-07 (float32)
+
+With another job on one core the 2-thread figure falls to ~1x one thread: rerun when
+quiet. Per point and light on one thread: ~25 ns for a point light without specular,
+~50 ns with Blinn-Phong and a spot (the two normalisations, their six divisions, and
+``powf`` dominate; the kernel skips ``pow`` where its value is unused, the lobes where
+their colour is 0, and everything where ``att·spot = 0``).
+
+Compile: ~1.7 s per dtype on the first call ever (float32 and float64 are compiled
+separately, lazily); later processes load the kernel from numba's disk cache (~0.2 s,
+most of it numba's thread pool start).
+"""
+
+from __future__ import annotations
+
+import statistics
+import time
+
+import numba
+import numpy as np
+
+from raylab.shading.kernels import light_terms_compiled
+from raylab.shading.opengl import GLLight, GLMaterial, light_terms
+
+SIDE = 512
+REPEATS = 5
+
+
+def _workload():
+    """Points and normals of a unit sphere seen from +z on a SIDE x SIDE grid, float32."""
+    u = (np.arange(SIDE) + 0.5) / SIDE * 2 - 1
+    x, y = np.meshgrid(u, u)
+    r2 = np.minimum(x * x + y * y, 1.0)
+    p = np.stack([x, y, np.sqrt(1.0 - r2)], axis=-1).reshape(-1, 3)
+    n = p / np.linalg.norm(p, axis=1, keepdims=True)
+    p, n = p.astype(np.float32), n.astype(np.float32)
+    wo = np.broadcast_to(np.asarray((0.0, 0.0, 1.0), np.float32), p.shape)
+    lights = (
+        GLLight(position=(2.0, 2.0, 3.0, 1.0), constant_attenuation=1.0, linear_attenuation=0.1,
+                quadratic_attenuation=0.01, ambient=(0.1, 0.1, 0.1, 1.0)),
+        GLLight(position=(-1.0, 0.5, 3.0, 1.0), spot_direction=(1.0, -0.5, -3.0), spot_cutoff_deg=30.0,
+                spot_exponent=8.0, diffuse=(1.0, 0.9, 0.8, 1.0), specular=(1.0, 1.0, 1.0, 1.0)),
+    )
+    material = GLMaterial(diffuse=(0.8, 0.3, 0.2, 1.0), specular=(0.5, 0.5, 0.5, 1.0), shininess=32.0)
+    return p, n, wo, lights, material
+
+
+def _numpy_frame(p, n, wo, lights, material):
+    out = []
+    for light in lights:
+        amb, dif, spe = light_terms(p, n, wo, light, material)
+        out.append((amb, dif + spe))
+    return out
+
+
+def _compiled_frame(p, n, wo, lights, material):
+    return [light_terms_compiled(p, n, wo, light, material) for light in lights]
+
+
+def _median_ms(frame, *args) -> float:
+    frame(*args)  # warm-up (and compile / cache load)
+    times = []
+    for _ in range(REPEATS):
+        t0 = time.perf_counter()
+        frame(*args)
+        times.append(time.perf_counter() - t0)
+    return 1e3 * statistics.median(times)
+
+
+def main() -> None:
+    args = _workload()
+    t0 = time.perf_counter()
+    _compiled_frame(*args)
+    first = time.perf_counter() - t0
+    ref = _numpy_frame(*args)
+    got = _compiled_frame(*args)
+    diff_amb = max(float(np.abs(g[0] - r[0]).max()) for g, r in zip(got, ref))
+    diff_direct = max(float(np.abs(g[1] - r[1]).max()) for g, r in zip(got, ref))
+
+    t_numpy = _median_ms(_numpy_frame, *args)
+    threads = {}
+    for k in (1, 2):
+        if k > numba.config.NUMBA_NUM_THREADS:
+            continue
+        numba.set_num_threads(k)
+        threads[k] = _median_ms(_compiled_frame, *args)
+    numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
+
+    print(f"{SIDE}x{SIDE} = {SIDE * SIDE:,} float32 points, {len(args[3])} lights (point + spot), "
+          f"median of {REPEATS}")
+    print(f"first compiled call (compile or cache load): {first:.2f} s")
+    print(f"numpy light_terms, 1 thread     {t_numpy:8.1f} ms")
+    for k, t in threads.items():
+        extra = f" ({threads[1] / t:.2f}x one thread)" if k > 1 and 1 in threads else ""
+        print(f"compiled, {k} thread{'s' if k > 1 else ' '}             {t:8.1f} ms  {t_numpy / t:6.1f}x numpy{extra}")
+    print(f"max |compiled - numpy|  ambient {diff_amb:.2g}, direct {diff_direct:.2g}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,369 @@
+"""A compiled execution of :func:`raylab.shading.opengl.light_terms` (numba).
+
+One model, two executions: the pure numpy functions of :mod:`raylab.shading.models`
+stay the only statement of each model; this module runs the *same* formulas, in the
+same order and the same dtype, one point at a time in a single ``prange`` loop, so the
+renderer does not pay numpy's temporaries. Everything that does not depend on the point
+(the light position or direction, the normalised spot axis, ``cos(cutoff)``, the
+coefficients, the products ``a_cm·a_cli``, ``d_cm·d_cli``, ``s_cm·s_cli``) is computed
+once per call by the numpy functions themselves (``_normalize``, ``_cos_deg``,
+``ambient``) and handed to the kernel. ``tests/shading/test_shading_kernels.py`` checks
+the kernel against :func:`~raylab.shading.opengl.light_terms` on random inputs and on
+every edge case (points at the light, ``N·L = 0`` exactly, ``0^0``, ``0·inf``, cutoffs 0,
+90 and 180, infinite and NaN inputs).
+
+Mirrored edge-case semantics (see the numpy functions for their reasons):
+
+- ``_normalize``: scale by the largest component first; a zero vector gives the zero
+  vector and length 0; an infinite component gives the limit direction and length
+  ``inf``; a NaN component gives the zero vector and length NaN.
+- ``_dot``: a vector with an infinite component (and no NaN) is read as its limit
+  direction. The kernel applies that once to the vectors that can be infinite (``n``,
+  ``wo``, Phong's ``R``); the others (``wi``, ``h``, the spot axis) are finite by
+  construction, so their dot products are plain sums, in numpy's order.
+- ``_term(k, x) = 0`` where ``k == 0`` or ``x == 0``, else ``k·x`` (``0·inf := 0``).
+- ``_pow_clamped``: the base is clamped to ``<= 1`` first; ``pow`` is C's (``0^0 = 1``,
+  ``NaN^0 = 1``); ``np.maximum`` / ``np.minimum`` propagate NaN.
+
+Numba pitfalls handled here: float32 stays float32 only if every constant is float32, so
+the constants (0, 1 included) come from the ``prm`` array of the working dtype; the
+kernel uses ``error_model="numpy"`` so ``1 / 0`` gives ``inf`` instead of raising.
+Compiled once per dtype (float32, float64) and cached on disk (``cache=True``).
+"""
+
+from __future__ import annotations
+
+import math
+from functools import lru_cache
+
+import numba
+import numpy as np
+
+from raylab.shading.models import (
+    ATTENUATION_METHODS,
+    SPECULAR_METHODS,
+    SPOT_METHODS,
+    _cos_deg,
+    _float_dtype,
+    _method,
+    _normalize,
+    ambient,
+)
+from raylab.shading.opengl import GLLight, GLMaterial
+
+__all__ = ["light_terms_compiled"]
+
+#: Integer codes of the model variants the kernel implements.
+_SPECULAR_CODES = {"blinn-phong": 0, "phong": 1}
+_ATTENUATION_CODES = {"opengl": 0, "clamped-polynomial": 1, "inverse-square": 2, "none": 3}
+_SPOT_CODES = {"opengl": 0, "cone": 1}
+
+# A model added to a method table without a compiled twin must fail loudly, not silently.
+for _codes, _table in ((_SPECULAR_CODES, SPECULAR_METHODS), (_ATTENUATION_CODES, ATTENUATION_METHODS),
+                       (_SPOT_CODES, SPOT_METHODS)):
+    if set(_codes) != set(_table):
+        raise ImportError(f"raylab.shading.kernels has no kernel for {sorted(set(_table) ^ set(_codes))}")
+del _codes, _table
+
+# Layout of the per-call parameter vector ``prm`` (working dtype).
+_ZERO, _ONE = 0, 1
+_LIGHT = 2  # 2..4: light position (positional) or unit wi (directional)
+_AXIS = 5  # 5..7: unit spot axis
+_EXPONENT, _COS_CUTOFF = 8, 9
+_KC, _KL, _KQ = 10, 11, 12
+_SHININESS = 13
+_CA, _CD, _CS = 14, 17, 20  # 3 each: a_cm·a_cli, d_cm·d_cli, s_cm·s_cli
+_NPRM = 23
+
+#: Batches smaller than this run on one thread (measured: 10 points take 8 us on one thread,
+#: 0.1 - 1.7 ms on two, the second core being busy with other work).
+_PARALLEL_FROM = 16384
+
+_JIT = dict(cache=True, fastmath=False, error_model="numpy")
+
+
+@numba.njit(**_JIT)
+def _maximum(x, lo):
+    """``np.maximum(x, lo)``: NaN propagates."""
+    return x if (x > lo or x != x) else lo
+
+
+@numba.njit(**_JIT)
+def _pow_clamped(base, exponent, zero, one):
+    """``models._pow_clamped``: ``min(base, 1) ** exponent`` (NaN propagates), C's ``pow``.
+
+    ``x ** 0 = 1`` for every ``x`` (NaN included) in C and numpy: that case skips the call.
+    """
+    if exponent == zero:
+        return one
+    return (one if base > one else base) ** exponent
+
+
+@numba.njit(**_JIT)
+def _term(k, x, zero):
+    """``models._term``: ``k·x`` with ``0·inf := 0``."""
+    return zero if (k == zero or x == zero) else k * x
+
+
+@numba.njit(**_JIT)
+def _limit(x, y, z, zero, one):
+    """``models._limit_direction`` on one vector."""
+    if not (math.isinf(x) or math.isinf(y) or math.isinf(z)):
+        return x, y, z
+    if x != x or y != y or z != z:
+        return x, y, z
+    lx = (one if x > zero else -one) if math.isinf(x) else zero
+    ly = (one if y > zero else -one) if math.isinf(y) else zero
+    lz = (one if z > zero else -one) if math.isinf(z) else zero
+    r = math.sqrt(lx * lx + ly * ly + lz * lz)
+    if r < one:
+        r = one
+    return lx / r, ly / r, lz / r
+
+
+@numba.njit(**_JIT)
+def _normalize1(x, y, z, zero, one):
+    """``models._normalize`` on one vector: (unit x, y, z, length)."""
+    ax, ay, az = abs(x), abs(y), abs(z)
+    if ax != ax or ay != ay or az != az:
+        m = ax + ay + az  # NaN, as np.max gives
+    else:
+        m = ax
+        if ay > m:
+            m = ay
+        if az > m:
+            m = az
+    if m > zero:
+        ux, uy, uz = x / m, y / m, z / m
+    else:
+        ux, uy, uz = zero, zero, zero
+    if math.isinf(m):
+        ux = ((one if x > zero else -one) if math.isinf(x) else zero)
+        uy = ((one if y > zero else -one) if math.isinf(y) else zero)
+        uz = ((one if z > zero else -one) if math.isinf(z) else zero)
+    r = math.sqrt(ux * ux + uy * uy + uz * uz)
+    if r > zero:
+        ux, uy, uz = ux / r, uy / r, uz / r
+    else:
+        ux, uy, uz = zero, zero, zero
+    length = m * r
+    if math.isinf(m):
+        length = m
+    return ux, uy, uz, length
+
+
+@numba.njit(parallel=True, **_JIT)
+def _light_terms_kernel(p, n, wo, wo_step, prm, directional, spot180, has_specular, spec_code, att_code,
+                        spot_code, ambient_out, direct_out):
+    """One light's ambient and diffuse + specular terms at every point (see the module)."""
+    zero = prm[_ZERO]
+    one = prm[_ONE]
+    lx, ly, lz = prm[_LIGHT], prm[_LIGHT + 1], prm[_LIGHT + 2]
+    sx, sy, sz = prm[_AXIS], prm[_AXIS + 1], prm[_AXIS + 2]
+    exponent = prm[_EXPONENT]
+    cos_cutoff = prm[_COS_CUTOFF]
+    kc, kl, kq = prm[_KC], prm[_KL], prm[_KQ]
+    shininess = prm[_SHININESS]
+    for i in numba.prange(p.shape[0]):
+        # -- wi, d and attenuation
+        if directional:
+            wx, wy, wz = lx, ly, lz
+            att = one
+        else:
+            wx, wy, wz, d = _normalize1(lx - p[i, 0], ly - p[i, 1], lz - p[i, 2], zero, one)
+            d = abs(d)
+            if att_code == 2:  # inverse-square
+                att = one / (d * d)
+            elif att_code == 3:  # none
+                att = d if d != d else one
+            else:  # opengl, clamped-polynomial
+                att = one / (kc + _term(kl, d, zero) + _term(kq, d * d, zero))
+                if att_code == 1 and att > one:
+                    att = one
+        # -- spot, with wl = -wi; pow only where its value is used
+        if spot_code == 0 and spot180:  # opengl, not a spot
+            spot = one
+        else:
+            cos_gamma = -wx * sx + -wy * sy + -wz * sz  # wl, axis finite: _dot without the limit
+            inside = cos_gamma >= cos_cutoff if spot_code == 0 else cos_gamma > cos_cutoff  # cone: strict
+            spot = _pow_clamped(_maximum(cos_gamma, zero), exponent, zero, one) if inside else zero
+        scale = _term(att, spot, zero)
+        if scale == zero:  # _term(0, x) = 0 for every x, NaN included: every term is 0
+            for c in range(3):
+                ambient_out[i, c] = zero
+                direct_out[i, c] = zero
+            continue
+        # -- Lambert and the specular lobe (skipped where their colour is 0: _term(k, 0) = 0)
+        nx, ny, nz = _limit(n[i, 0], n[i, 1], n[i, 2], zero, one)
+        cos_theta_i = nx * wx + ny * wy + nz * wz  # n limited, wi finite
+        f_spec = zero
+        if has_specular and cos_theta_i > zero:  # else 0, whatever the lobe (GL's f_i)
+            j = i * wo_step
+            vx, vy, vz = _limit(wo[j, 0], wo[j, 1], wo[j, 2], zero, one)
+            if spec_code == 0:  # blinn-phong
+                hx, hy, hz, h_len = _normalize1(wx + vx, wy + vy, wz + vz, zero, one)
+                if h_len > zero:
+                    cos_h = _maximum(nx * hx + ny * hy + nz * hz, zero)
+                    f_spec = _pow_clamped(cos_h, shininess, zero, one)
+            else:  # phong: R = 2 (n·wi) n - wi
+                c2 = cos_theta_i + cos_theta_i  # 2 * dot, exactly
+                rx, ry, rz = c2 * nx - wx, c2 * ny - wy, c2 * nz - wz
+                rx, ry, rz = _limit(rx, ry, rz, zero, one)  # c2 * n may overflow
+                cos_r = _maximum(rx * vx + ry * vy + rz * vz, zero)
+                f_spec = _pow_clamped(cos_r, shininess, zero, one)
+        # -- the three terms
+        t_diffuse = _term(scale, _maximum(cos_theta_i, zero), zero)
+        t_specular = _term(scale, f_spec, zero)
+        for c in range(3):
+            ambient_out[i, c] = _term(scale, prm[_CA + c], zero)
+            direct_out[i, c] = (_term(t_diffuse, prm[_CD + c], zero)
+                                + _term(t_specular, prm[_CS + c], zero))
+
+
+@lru_cache(maxsize=256)
+def _parameters(light: GLLight, material: GLMaterial, dtype: np.dtype) -> tuple[np.ndarray, int, int, int]:
+    """The per-light constants, by the numpy functions, in ``dtype``.
+
+    Returns ``(prm, directional, spot180, has_specular)``.
+    """
+    prm = np.zeros(_NPRM, dtype=dtype)
+    prm[_ONE] = 1
+    position = np.asarray(light.position, dtype=np.float64)
+    if light.is_directional:
+        prm[_LIGHT:_LIGHT + 3] = _normalize(position[:3].astype(dtype))[0]
+    else:
+        prm[_LIGHT:_LIGHT + 3] = (position[:3] / position[3]).astype(dtype)
+    prm[_AXIS:_AXIS + 3] = _normalize(np.asarray(light.spot_direction, dtype=dtype))[0]
+    prm[_EXPONENT] = light.spot_exponent
+    cutoff = np.clip(np.asarray(light.spot_cutoff_deg, dtype=dtype), 0, 180)
+    prm[_COS_CUTOFF] = _cos_deg(cutoff).astype(dtype)
+    prm[_KC] = light.constant_attenuation
+    prm[_KL] = light.linear_attenuation
+    prm[_KQ] = light.quadratic_attenuation
+    prm[_SHININESS] = material.shininess
+    for at, mat_c, light_c in ((_CA, material.ambient, light.ambient), (_CD, material.diffuse, light.diffuse),
+                               (_CS, material.specular, light.specular)):
+        prm[at:at + 3] = ambient(np.asarray(mat_c[:3], dtype=dtype), np.asarray(light_c[:3], dtype=dtype))
+    prm.flags.writeable = False  # shared by every call through the cache; also the kernel's type
+    has_specular = bool(np.any(prm[_CS:_CS + 3] != 0))
+    return prm, int(light.is_directional), int(cutoff == 180), int(has_specular)
+
+
+def _code(codes: dict[str, int], table: dict, method: str, family: str) -> int:
+    _method(table, method, family)  # the models' own error for an unknown name
+    return codes[method]
+
+
+def _readonly(a: np.ndarray) -> np.ndarray:
+    """A read-only view (no copy): one compiled signature per dtype, writable or not."""
+    v = a.view()
+    v.flags.writeable = False
+    return v
+
+
+def _rows(name: str, x, dtype: np.dtype) -> np.ndarray:
+    a = np.asarray(x)
+    if a.ndim != 2 or a.shape[1] != 3:
+        raise ValueError(f"{name} must have shape (n, 3), got {a.shape}")
+    return _readonly(np.ascontiguousarray(a, dtype=dtype))
+
+
+def light_terms_compiled(
+    points,
+    normals,
+    wo,
+    light: GLLight,
+    material: GLMaterial,
+    *,
+    specular_method: str = "blinn-phong",
+    attenuation_method: str = "opengl",
+    spot_method: str = "opengl",
+):
+    """:func:`raylab.shading.opengl.light_terms`, compiled: one light's ambient and direct terms.
+
+    Parameters
+    ----------
+    points : (n, 3) float32 or float64 array_like
+        Surface points, in the frame of the light's ``position`` and ``spot_direction``.
+    normals : (n, 3) float array_like
+        Unit shading normals, same frame; used as given.
+    wo : (n, 3) or (3,) float array_like
+        Unit direction from each point to the viewer; a ``(3,)`` vector (or an ``(n, 3)``
+        ``np.broadcast_to`` view of one) is shared by every point without being copied.
+    light : GLLight
+    material : GLMaterial
+    specular_method : {"blinn-phong", "phong"}
+    attenuation_method : {"opengl", "clamped-polynomial", "inverse-square", "none"}
+    spot_method : {"opengl", "cone"}
+        As in :func:`~raylab.shading.opengl.light_terms`.
+
+    Returns
+    -------
+    ambient_rgb : (n, 3) ndarray
+        ``att·spot·a_cli·a_cm``, as ``light_terms``' first term.
+    direct_rgb : (n, 3) ndarray
+        ``att·spot·(max(L·n, 0)·d_cli·d_cm + f_spec·s_cli·s_cm)``: ``light_terms``' diffuse
+        plus specular terms (the part a shadow visibility multiplies).
+        dtype: float32 if ``points``, ``normals`` and ``wo`` are all float32, else float64;
+        the arithmetic is done in that dtype.
+
+    Raises
+    ------
+    ValueError
+        ``points`` or ``normals`` not of shape ``(n, 3)``, shapes that differ, ``wo`` neither
+        ``(3,)`` nor ``(n, 3)``, or an unknown method.
+
+    Notes
+    -----
+    The formulas, clamps and edge cases are those of ``light_terms`` (see its Notes and
+    :mod:`raylab.shading.models`), evaluated in the same order, so the results agree to
+    rounding (float64: relative 1e-12; float32: relative 1e-5, the libm ``pow`` being the
+    only operation not correctly rounded); the test suite checks it on random inputs and
+    on every edge case. Inputs are read only; they may share memory. Batches of fewer than
+    16,384 points run on one thread (the thread pool's wake-up costs more); larger ones on
+    ``numba.get_num_threads()`` threads.
+
+    References
+    ----------
+    OpenGL 2.1 specification §2.14.1 (Lighting Operation).
+
+    Examples
+    --------
+    >>> amb, direct = light_terms_compiled([[0.0, 0.0, -5.0]], [[0.0, 0.0, 1.0]], [0.0, 0.0, 1.0],
+    ...                                    GLLight(), GLMaterial())
+    >>> direct.round(6).tolist()
+    [[0.8, 0.8, 0.8]]
+    """
+    spec_code = _code(_SPECULAR_CODES, SPECULAR_METHODS, specular_method, "specular")
+    att_code = _code(_ATTENUATION_CODES, ATTENUATION_METHODS, attenuation_method, "attenuation")
+    spot_code = _code(_SPOT_CODES, SPOT_METHODS, spot_method, "spot")
+    dtype = _float_dtype(points, normals, wo)
+    p = _rows("points", points, dtype)
+    n = _rows("normals", normals, dtype)
+    if n.shape != p.shape:
+        raise ValueError(f"normals {n.shape} and points {p.shape} differ in shape")
+    w = np.asarray(wo)
+    if w.ndim == 2 and w.shape == p.shape and w.shape[0] > 0 and w.strides[0] == 0:
+        w = w[:1]  # a broadcast view of one direction
+    elif w.shape == (3,):
+        w = w.reshape(1, 3)
+    elif w.shape != p.shape:
+        raise ValueError(f"wo must have shape (3,) or {p.shape}, got {w.shape}")
+    w = _readonly(np.ascontiguousarray(w, dtype=dtype))
+    prm, directional, spot180, has_specular = _parameters(light, material, dtype)
+    ambient_rgb = np.empty(p.shape, dtype=dtype)
+    direct_rgb = np.empty(p.shape, dtype=dtype)
+    if p.shape[0] == 0:
+        return ambient_rgb, direct_rgb
+    args = (p, n, w, int(w.shape[0] != 1), prm, directional, spot180, has_specular,
+            spec_code, att_code, spot_code, ambient_rgb, direct_rgb)
+    threads = numba.get_num_threads()
+    if p.shape[0] >= _PARALLEL_FROM or threads == 1:
+        _light_terms_kernel(*args)
+    else:  # waking the thread pool costs more than a small batch (ms when the other core is busy)
+        numba.set_num_threads(1)
+        try:
+            _light_terms_kernel(*args)
+        finally:
+            numba.set_num_threads(threads)
+    return ambient_rgb, direct_rgb
