@@ -29,6 +29,20 @@ and the number of timing repeats::
     # -> variants "shading=flat,subdivisions=0", ... (label = last key of the path,
     #    or the whole path where two grid keys share their last key)
 
+    [grid.model]                     # a named axis: each level sets several key paths together
+    phong = { "objects[0].lighting.specular" = "phong" }
+    blinn-fitted = { "objects[0].lighting.specular" = "blinn-phong",
+                     "objects[0].material.shininess" = { computed = "blinn_equivalent", view_angle_deg = 30 } }
+
+Axes apply in the order written (``[common]`` first), so a later axis may override or
+transform what an earlier one set. A value ``{ computed = NAME, ... }`` is computed at load
+time from the value already at that key path (see ``COMPUTED``): ``blinn_equivalent``
+replaces a Phong exponent by the Blinn-Phong exponent fitted to it
+(:func:`raylab.analysis.fit_blinn_exponent`). ``experiment.reference_per = ["axis", ...]``
+gives every combination of those grid axes its own reference: the variant with the same
+levels on them and the reference's levels on the other axes (e.g. one reference per scene
+distance); explicit variants are measured against ``reference``.
+
 Results go to ``results/<name>/<run_id>/`` where ``run_id`` is the first 12 hex digits of
 the SHA-256 of the resolved config (every variant's full scene dict, the experiment
 settings, the thread count and raylab's version; written as ``config.resolved.json``).
@@ -44,6 +58,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import functools
 import hashlib
 import importlib.metadata
 import io
@@ -69,6 +84,8 @@ from raylab import metrics as _metrics
 from raylab.errors import ConfigError
 
 __all__ = [
+    "ANALYSES",
+    "COMPUTED",
     "Experiment",
     "Variant",
     "add_report_arguments",
@@ -90,16 +107,42 @@ PROVENANCE_PACKAGES = (
     "flip-evaluator", "matplotlib", "scipy", "tqdm", "pillow",
 )
 
-#: Extra analyses an experiment may request: name -> {option: default}. The report draws them
-#: from the run's files (``scanline_profile``: intensity along one image row and its derivative,
-#: for every listed variant; Gouraud's Mach bands show as jumps in the derivative).
+_REQUIRED = object()
+
+#: Extra analyses an experiment may request: name -> {option: default} (``_REQUIRED``: no
+#: default). The report draws them (``raylab.report``):
+#:
+#: - ``scanline_profile``: intensity along one image row and its derivative, for every listed
+#:   variant (Gouraud's Mach bands show as jumps in the derivative); ``log_y`` draws the
+#:   intensity on a log axis.
+#: - ``sweep``: a metric (default: the report's error metric) and the median time against the
+#:   levels of grid axis ``x``, one line per combination of the other axes; ``time`` is
+#:   ``"ratio"`` (time over the time of the variant's reference) or ``"seconds"``, of the
+#:   whole render or, with ``stage``, of one stage of the statistics (e.g. ``"shading"``);
+#:   ``fit_slope`` fits ``log metric = a + b log x`` per line (needs numeric levels).
+#: - ``blinn_fit``: for each Phong exponent, the Blinn-Phong exponent fitted to it at each
+#:   view angle (``raylab.analysis.fit_blinn_exponent``), and the residuals.
+#: - ``spot_polar``: goniometric (polar) diagrams of ``cos^c γ`` inside the cutoff.
 ANALYSES: dict[str, dict[str, Any]] = {
-    "scanline_profile": {"row_fraction": 0.5, "variants": None, "channel": "luminance"},
+    "scanline_profile": {"row_fraction": 0.5, "variants": None, "channel": "luminance", "log_y": False},
+    "sweep": {"x": _REQUIRED, "metric": None, "log_x": False, "log_y": True, "time": "ratio",
+              "stage": None, "fit_slope": False},
+    "blinn_fit": {"phong_exponents": [1, 8, 32, 128], "view_angles_deg": [0, 30, 60, 80],
+                  "domain": "hemisphere"},
+    "spot_polar": {"exponents": [1, 4, 32], "cutoff_deg": 90.0},
+}
+
+#: Override values computed at load time: ``{ computed = NAME, option = value }`` -> options
+#: and defaults. ``blinn_equivalent``: the Blinn-Phong exponent fitted to the Phong exponent
+#: already at the key path, for the view angle ``view_angle_deg`` (degrees, [0, 90)) over
+#: ``domain`` ("plane" or "hemisphere").
+COMPUTED: dict[str, dict[str, Any]] = {
+    "blinn_equivalent": {"view_angle_deg": _REQUIRED, "domain": "hemisphere"},
 }
 
 _EXPERIMENT_KEYS = {
     "name", "question", "scene", "reference", "repeats", "warmup", "metrics",
-    "data_range", "full_scale", "analysis",
+    "data_range", "full_scale", "analysis", "reference_per",
 }
 _TOP_KEYS = {"experiment", "scene", "common", "variants", "grid"}
 _NAME_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
@@ -124,12 +167,26 @@ class Variant:
         Key path -> value, as applied to the base scene (``[common]`` first).
     scene_data : dict
         The resolved scene dict (base scene + overrides, scaled by ``--full``).
+    levels : dict[str, str]
+        Grid axis label -> this variant's level (empty for an explicit variant).
+    reference : str
+        The variant this one is measured against (its own name for a reference).
+    computed : dict[str, dict]
+        Key path -> ``{computed spec..., "from": input value, "value": result}`` for the
+        override values computed at load time.
+    order : int
+        Position in the config (explicit variants, then the grid): the order of the
+        results table, after the reference.
     """
 
     name: str
     stem: str
     overrides: dict[str, Any]
     scene_data: dict[str, Any]
+    levels: dict[str, str] = field(default_factory=dict)
+    reference: str = ""
+    computed: dict[str, dict[str, Any]] = field(default_factory=dict)
+    order: int = 0
 
 
 @dataclass(frozen=True)
@@ -154,7 +211,12 @@ class Experiment:
     analysis : tuple[dict, ...]
         Validated ``experiment.analysis`` entries, ``{"type": NAME, option: value}``.
     variants : tuple[Variant, ...]
-        Reference first, then the others in config order (explicit variants, then the grid).
+        References first (``reference``, then the other ``reference_per`` references), then
+        the others in config order (explicit variants, then the grid).
+    axes : tuple[str, ...]
+        Grid axis labels, in config order.
+    reference_per : tuple[str, ...]
+        The grid axes that have one reference per level combination.
     """
 
     name: str
@@ -171,6 +233,8 @@ class Experiment:
     full_scale: int
     analysis: tuple[dict[str, Any], ...]
     variants: tuple[Variant, ...]
+    axes: tuple[str, ...] = ()
+    reference_per: tuple[str, ...] = ()
     source_text: str = field(default="", repr=False)
 
     def resolved(self, threads: int) -> dict[str, Any]:
@@ -201,9 +265,12 @@ class Experiment:
                 "full": self.full,
                 "full_scale": self.full_scale,
                 "analysis": list(self.analysis),
+                "axes": list(self.axes),
+                "reference_per": list(self.reference_per),
             },
             "variants": [
-                {"name": v.name, "stem": v.stem, "overrides": v.overrides, "scene": v.scene_data}
+                {"name": v.name, "stem": v.stem, "overrides": v.overrides, "scene": v.scene_data,
+                 "levels": v.levels, "reference": v.reference, "computed": v.computed}
                 for v in self.variants
             ],
         }
@@ -468,8 +535,8 @@ def load_experiment(path: str | os.PathLike, *, full: bool = False) -> Experimen
     if not isinstance(common, dict):
         raise ConfigError(src, "common", common, "must be a table of key path = value overrides")
 
-    # Variants: explicit, then the grid.
-    declared: list[tuple[str, dict[str, Any]]] = []
+    # Variants: explicit, then the grid. Each is a list of override steps applied in order.
+    declared: list[tuple[str, list[tuple[str, Any, str]], dict[str, str]]] = []
     variants_table = data.get("variants", {})
     if not isinstance(variants_table, dict):
         raise ConfigError(src, "variants", variants_table, "must be a table of variant tables")
@@ -477,58 +544,74 @@ def load_experiment(path: str | os.PathLike, *, full: bool = False) -> Experimen
         if not isinstance(overrides, dict):
             raise ConfigError(src, f"variants.{vname}", overrides,
                               "must be a table of key path = value overrides")
-        declared.append((vname, dict(overrides)))
+        declared.append((vname, [(k, v, f"variants.{vname}.{k}") for k, v in overrides.items()], {}))
 
     grid = data.get("grid", {})
     if not isinstance(grid, dict):
-        raise ConfigError(src, "grid", grid, "must be a table of key path = [values]")
-    if grid:
-        keys = list(grid)
-        for key in keys:
-            if not isinstance(grid[key], list) or not grid[key]:
-                raise ConfigError(src, f"grid.{key}", grid[key], "must be a non-empty list of values")
-        labels = []
-        for key in keys:
-            try:
-                last = [p for p in parse_key_path(key) if isinstance(p, str)][-1]
-            except ValueError as exc:
-                raise ConfigError(src, f"grid.{key}", grid[key], str(exc)) from None
-            labels.append(last)
-        labels = [lab if labels.count(lab) == 1 else key for lab, key in zip(labels, keys)]
-        existing = {n for n, _ in declared}
-        for combo in itertools.product(*(grid[k] for k in keys)):
-            vname = ",".join(f"{lab}={_format_value(v)}" for lab, v in zip(labels, combo))
-            if vname in existing:
-                raise ConfigError(src, "grid", vname, "the grid generates a variant name already used")
-            existing.add(vname)
-            declared.append((vname, dict(zip(keys, combo))))
+        raise ConfigError(src, "grid", grid, "must be a table of key path = [values] or named axis tables")
+    axes = _grid_axes(src, grid)
+    axis_labels = [label for label, _ in axes]
+    existing = {n for n, _, _ in declared}
+    for combo in (itertools.product(*(levels for _, levels in axes)) if axes else ()):
+        vname = ",".join(f"{label}={level}" for label, (level, _) in zip(axis_labels, combo))
+        if vname in existing:
+            raise ConfigError(src, "grid", vname, "the grid generates a variant name already used")
+        existing.add(vname)
+        steps = [step for _, level_steps in combo for step in level_steps]
+        declared.append((vname, steps, {label: level for label, (level, _) in zip(axis_labels, combo)}))
 
     if not declared:
         raise ConfigError(src, "variants", {}, "no variants: give [variants.NAME] tables or a [grid]")
-    names = [n for n, _ in declared]
+    names = [n for n, _, _ in declared]
     if reference not in names:
         shown = names if len(names) <= 8 else names[:8] + ["..."]
         raise ConfigError(src, "experiment.reference", reference, f"not a variant name; variants: {shown}")
-    declared.sort(key=lambda item: item[0] != reference)  # stable: reference first
 
-    analysis = [_analysis_entry(src, i, a, names) for i, a in enumerate(analysis_raw)]
+    reference_per = exp.get("reference_per", [])
+    if not isinstance(reference_per, list) or not all(isinstance(a, str) for a in reference_per):
+        raise ConfigError(src, "experiment.reference_per", reference_per, "must be a list of grid axis labels")
+    for i, label in enumerate(reference_per):
+        if label not in axis_labels:
+            raise ConfigError(src, f"experiment.reference_per[{i}]", label,
+                              f"not a grid axis; axes: {axis_labels}")
+    if len(set(reference_per)) != len(reference_per):
+        raise ConfigError(src, "experiment.reference_per", reference_per, "lists an axis twice")
+    levels_of = {n: lv for n, _, lv in declared}
+    if reference_per and not levels_of[reference]:
+        raise ConfigError(src, "experiment.reference", reference,
+                          "with reference_per, the reference must be a grid variant")
+    by_levels = {tuple(sorted(lv.items())): n for n, _, lv in declared if lv}
+    reference_of = {}
+    for vname, _, lv in declared:
+        if lv and reference_per:
+            want = {a: (lv[a] if a in reference_per else levels_of[reference][a]) for a in axis_labels}
+            reference_of[vname] = by_levels[tuple(sorted(want.items()))]
+        else:
+            reference_of[vname] = reference
+    config_order = {n: i for i, n in enumerate(names)}
+    # References first (the reference, then the group references), stable otherwise.
+    declared.sort(key=lambda item: (item[0] != reference, reference_of[item[0]] != item[0]))
+
+    analysis = [_analysis_entry(src, i, a, names, axis_labels, metric_names) for i, a in enumerate(analysis_raw)]
 
     variants: list[Variant] = []
     taken: set[str] = set()
-    for vname, overrides in declared:
+    common_steps = [(k, v, f"common.{k}") for k, v in common.items()]
+    for vname, steps, lv in declared:
         scene_data = _deepcopy(base)
-        merged = {**common, **overrides}
-        for key, value in common.items():
+        merged: dict[str, Any] = {}
+        computed: dict[str, dict[str, Any]] = {}
+        for key, value, where in common_steps + steps:
             try:
+                if _is_computed(value):
+                    spec = value
+                    source_value = _get_value(scene_data, key)
+                    value = _compute_value(src, where, spec, source_value)
+                    computed[key] = {**spec, "from": source_value, "value": value}
                 apply_override(scene_data, key, value)
             except ValueError as exc:
-                raise ConfigError(src, f"common.{key}", value, str(exc)) from None
-        for key, value in overrides.items():
-            try:
-                apply_override(scene_data, key, value)
-            except ValueError as exc:
-                where = f"grid.{key}" if vname not in variants_table else f"variants.{vname}.{key}"
                 raise ConfigError(src, where, value, str(exc)) from None
+            merged[key] = _deepcopy(value)
         if full:
             camera = scene_data.get("camera")
             for key in ("width", "height"):
@@ -536,20 +619,121 @@ def load_experiment(path: str | os.PathLike, *, full: bool = False) -> Experimen
                     raise ConfigError(scene_source, f"camera.{key}", (camera or {}).get(key) if isinstance(camera, dict) else None,
                                       "--full needs an explicit integer camera width and height to scale")
                 camera[key] = camera[key] * full_scale
-        variants.append(Variant(vname, _stem_for(vname, taken), merged, scene_data))
+        variants.append(Variant(vname, _stem_for(vname, taken), merged, scene_data, levels=dict(lv),
+                                reference=reference_of[vname], computed=computed, order=config_order[vname]))
 
     experiment = Experiment(
         name=name, question=question, source=path, scene_source=scene_source,
         scene_base_dir=scene_base_dir, reference=reference, repeats=repeats, warmup=warmup,
         metrics=tuple(metric_names), data_range=data_range, full=bool(full), full_scale=full_scale,
-        analysis=tuple(analysis), variants=tuple(variants), source_text=source_text,
+        analysis=tuple(analysis), variants=tuple(variants), axes=tuple(axis_labels),
+        reference_per=tuple(reference_per), source_text=source_text,
     )
     for variant in experiment.variants:  # validate every scene before anything renders
         _build_scene(experiment, variant)
     return experiment
 
 
-def _analysis_entry(src: str, index: int, entry: Any, variant_names: list[str]) -> dict[str, Any]:
+def _grid_axes(src: str, grid: dict[str, Any]) -> list[tuple[str, list[tuple[str, list[tuple[str, Any, str]]]]]]:
+    """The grid's axes: ``[(label, [(level, [(key path, value, where), ...]), ...]), ...]``.
+
+    ``key = [values]`` is a plain axis labelled by the last name of the key path (the whole
+    path where two plain axes share it); ``[grid.LABEL]`` with ``LEVEL = { path = value }``
+    tables is a named axis.
+    """
+    plain_labels: dict[str, str] = {}
+    for key, values in grid.items():
+        if isinstance(values, dict):
+            continue
+        if not isinstance(values, list) or not values:
+            raise ConfigError(src, f"grid.{key}", values,
+                              "must be a non-empty list of values (or a table of named levels)")
+        try:
+            plain_labels[key] = [p for p in parse_key_path(key) if isinstance(p, str)][-1]
+        except ValueError as exc:
+            raise ConfigError(src, f"grid.{key}", values, str(exc)) from None
+    counts = list(plain_labels.values())
+    axes = []
+    for key, values in grid.items():
+        if isinstance(values, dict):
+            label = key
+            if not _NAME_RE.match(label) or "=" in label or "," in label:
+                raise ConfigError(src, f"grid.{key}", values,
+                                  "a named axis label must be letters, digits, '_', '.', '-'")
+            if not values:
+                raise ConfigError(src, f"grid.{key}", values, "a named axis needs at least one level")
+            levels = []
+            for level, overrides in values.items():
+                if not isinstance(overrides, dict) or "," in level or "=" in level or not level:
+                    raise ConfigError(src, f"grid.{key}.{level}", overrides,
+                                      "a level is LEVEL = { key path = value, ... } (no ',' or '=' in LEVEL)")
+                levels.append((level, [(k, v, f"grid.{key}.{level}.{k}") for k, v in overrides.items()]))
+        else:
+            label = plain_labels[key] if counts.count(plain_labels[key]) == 1 else key
+            levels = [(_format_value(v), [(key, v, f"grid.{key}")]) for v in values]
+            formatted = [lv for lv, _ in levels]
+            if len(set(formatted)) != len(formatted):
+                raise ConfigError(src, f"grid.{key}", values, "lists a value twice")
+        axes.append((label, levels))
+    labels = [label for label, _ in axes]
+    for label in labels:
+        if labels.count(label) > 1:
+            raise ConfigError(src, "grid", label, "two grid axes have the same label")
+    return axes
+
+
+def _is_computed(value: Any) -> bool:
+    return isinstance(value, dict) and "computed" in value
+
+
+def _get_value(data: dict[str, Any], path: str) -> Any:
+    """The value at key path ``path`` of ``data``; ValueError if it does not exist."""
+    node: Any = data
+    parts = parse_key_path(path)
+    for i, key in enumerate(parts):
+        ok = (isinstance(key, int) and isinstance(node, list) and key < len(node)) or (
+            isinstance(key, str) and isinstance(node, dict) and key in node)
+        if not ok:
+            raise ValueError(f"a computed value needs an input: {_format_parts(parts[: i + 1])} is not set "
+                             "(set it in the scene, [common] or an earlier grid axis)")
+        node = node[key]
+    return node
+
+
+@functools.lru_cache(maxsize=256)
+def _blinn_equivalent(phong_exponent: float, view_angle_deg: float, domain: str) -> float:
+    from raylab.analysis import fit_blinn_exponent
+
+    return fit_blinn_exponent(phong_exponent, view_angle_deg, domain=domain).exponent
+
+
+def _compute_value(src: str, where: str, spec: dict[str, Any], source_value: Any) -> Any:
+    """Evaluate a ``{ computed = NAME, ... }`` override value (see ``COMPUTED``)."""
+    name = spec.get("computed")
+    if name not in COMPUTED:
+        raise ConfigError(src, f"{where}.computed", name, f"unknown computed value; known: {sorted(COMPUTED)}")
+    options = COMPUTED[name]
+    for option, value in spec.items():
+        if option != "computed" and option not in options:
+            raise ConfigError(src, f"{where}.{option}", value, f"unknown option; allowed: {sorted(options)}")
+    args = {}
+    for option, default in options.items():
+        if option not in spec and default is _REQUIRED:
+            raise ConfigError(src, f"{where}.{option}", None, "required option is missing")
+        args[option] = spec.get(option, default)
+    # name == "blinn_equivalent"
+    if not _is_number(source_value) or not source_value > 0:
+        raise ConfigError(src, where, source_value, "blinn_equivalent needs a Phong exponent > 0 at this key path")
+    view = args["view_angle_deg"]
+    if not _is_number(view) or not 0.0 <= view < 90.0:
+        raise ConfigError(src, f"{where}.view_angle_deg", view, "must be a number in [0, 90)")
+    if args["domain"] not in ("plane", "hemisphere"):
+        raise ConfigError(src, f"{where}.domain", args["domain"], "must be 'plane' or 'hemisphere'")
+    return _blinn_equivalent(float(source_value), float(view), args["domain"])
+
+
+def _analysis_entry(src: str, index: int, entry: Any, variant_names: list[str], axes: Sequence[str] = (),
+                    metric_names: Sequence[str] = ()) -> dict[str, Any]:
     """Validate one ``experiment.analysis`` entry into ``{"type": NAME, option: value, ...}``."""
     key = f"experiment.analysis[{index}]"
     if isinstance(entry, str):
@@ -562,22 +746,59 @@ def _analysis_entry(src: str, index: int, entry: Any, variant_names: list[str]) 
     for option, value in entry.items():
         if option != "type" and option not in options:
             raise ConfigError(src, f"{key}.{option}", value, f"unknown option; allowed: {sorted(options)}")
+
+    def fail(option, value, reason):
+        raise ConfigError(src, f"{key}.{option}", value, reason)
+
+    def number_list(option, value, lo, hi, lo_open=False, hi_open=False):
+        if not isinstance(value, list) or not value or not all(_is_number(v) for v in value):
+            fail(option, value, "must be a non-empty list of numbers")
+        for j, v in enumerate(value):
+            if not math.isfinite(v) or v < lo or v > hi or (lo_open and v == lo) or (hi_open and v == hi):
+                fail(f"{option}[{j}]", v, f"must lie in {'(' if lo_open else '['}{lo}, {hi}{')' if hi_open else ']'}")
+        return [float(v) for v in value]
+
     for option, default in options.items():
+        if option not in entry and default is _REQUIRED:
+            fail(option, None, "required option is missing")
         value = entry.get(option, default)
-        if option == "row_fraction" and (not _is_number(value) or not 0.0 <= value <= 1.0):
-            raise ConfigError(src, f"{key}.{option}", value,
-                              "must be a number in [0, 1]: row = min(H - 1, floor(row_fraction * H)), 0 = top")
-        if option == "channel" and value not in ("luminance", "r", "g", "b"):
-            raise ConfigError(src, f"{key}.{option}", value, "must be 'luminance', 'r', 'g' or 'b'")
-        if option == "variants":
+        if option == "row_fraction":
+            if not _is_number(value) or not 0.0 <= value <= 1.0:
+                fail(option, value, "must be a number in [0, 1]: row = min(H - 1, floor(row_fraction * H)), 0 = top")
+            value = float(value)
+        elif option == "channel" and value not in ("luminance", "r", "g", "b"):
+            fail(option, value, "must be 'luminance', 'r', 'g' or 'b'")
+        elif option == "variants":
             if value is None:
                 value = list(variant_names)
             if not isinstance(value, list) or not value:
-                raise ConfigError(src, f"{key}.{option}", value, "must be a non-empty list of variant names")
+                fail(option, value, "must be a non-empty list of variant names")
             for j, v in enumerate(value):
                 if v not in variant_names:
-                    raise ConfigError(src, f"{key}.{option}[{j}]", v, "not a variant name")
-        out[option] = float(value) if option == "row_fraction" else value
+                    fail(f"{option}[{j}]", v, "not a variant name")
+        elif option in ("log_x", "log_y", "fit_slope") and not isinstance(value, bool):
+            fail(option, value, "must be true or false")
+        elif option == "x" and value not in axes:
+            fail(option, value, f"not a grid axis; axes: {list(axes)}")
+        elif option == "metric" and value is not None and value not in metric_names:
+            fail(option, value, f"not a measured metric; metrics: {list(metric_names)}")
+        elif option == "stage" and value is not None and (not isinstance(value, str) or not value):
+            fail(option, value, "must be a render stage name, e.g. 'shading'")
+        elif option == "time" and value not in ("ratio", "seconds"):
+            fail(option, value, "must be 'ratio' or 'seconds'")
+        elif option == "phong_exponents":
+            value = number_list(option, value, 0.0, math.inf, lo_open=True)
+        elif option == "view_angles_deg":
+            value = number_list(option, value, 0.0, 90.0, hi_open=True)
+        elif option == "exponents":
+            value = number_list(option, value, 0.0, 1e6)
+        elif option == "cutoff_deg":
+            if not _is_number(value) or not 0.0 <= value <= 180.0:
+                fail(option, value, "must be a number in [0, 180]")
+            value = float(value)
+        elif option == "domain" and value not in ("plane", "hemisphere"):
+            fail(option, value, "must be 'plane' or 'hemisphere'")
+        out[option] = value
     return out
 
 
@@ -595,6 +816,9 @@ def _build_scene(experiment: Experiment, variant: Variant):
             f"{experiment.source} (variant {variant.name!r} of {experiment.scene_source})",
             err.key_path, err.value, err.reason,
         ) from None
+    except ValueError as err:  # a scene constructor's own check that the config let through
+        raise ConfigError(f"{experiment.source} (variant {variant.name!r} of {experiment.scene_source})",
+                          "scene", None, str(err)) from None
 
 
 # --------------------------------------------------------------------------- provenance
@@ -756,8 +980,11 @@ def _run_variant(experiment, variant, run_dir, config_sha, *, reference_image, r
     output.write_npy(run_dir / files["error_npy"], flip_map.astype(np.float32))
     stats = {
         "variant": variant.name,
-        "is_reference": variant.name == experiment.reference,
+        "is_reference": variant.reference == variant.name,
+        "reference": variant.reference,
+        "levels": variant.levels,
         "overrides": variant.overrides,
+        "computed": variant.computed,
         "metrics": values,
         "error_map": {"kind": "flip", "mean": flip_mean, "vmin": 0.0, "vmax": 1.0, "colormap": "magma"},
         "timing": timing,
@@ -780,14 +1007,16 @@ def _run_variant(experiment, variant, run_dir, config_sha, *, reference_image, r
 
 def _table_rows(experiment: Experiment, run_dir: Path) -> list[dict[str, Any]]:
     rows = []
-    for variant in experiment.variants:
+    shown = sorted(experiment.variants, key=lambda v: (v.name != experiment.reference, v.order))
+    for variant in shown:
         stats = json.loads((run_dir / f"{variant.stem}.stats.json").read_text(encoding="utf-8"))
         timing = stats["timing"]
         render_stats = stats.get("render", {})
         row: dict[str, Any] = {
             "variant": variant.name,
             "stem": variant.stem,
-            "is_reference": variant.name == experiment.reference,
+            "is_reference": variant.reference == variant.name,
+            "reference": variant.reference,
         }
         row.update({m: stats["metrics"][m] for m in experiment.metrics})
         row["seconds_median"] = timing["wall_seconds_median"]
@@ -796,6 +1025,7 @@ def _table_rows(experiment: Experiment, run_dir: Path) -> list[dict[str, Any]]:
         for kind, count in sorted((render_stats.get("rays") or {}).items()):
             row[f"rays.{kind}"] = count
         row["params"] = variant.overrides
+        row["levels"] = variant.levels
         rows.append(row)
     return rows
 
@@ -809,19 +1039,22 @@ def _write_tables(run_dir: Path, experiment: Experiment, rows: list[dict[str, An
         "reference": experiment.reference,
         "metrics": list(experiment.metrics),
         "lower_is_better": {m: m not in _metrics.HIGHER_IS_BETTER for m in experiment.metrics},
+        "axes": list(experiment.axes),
+        "reference_per": list(experiment.reference_per),
         "rows": rows,
     }))
     columns: list[str] = []
     for row in rows:
-        columns.extend(c for c in row if c not in columns and c != "params")
+        columns.extend(c for c in row if c not in columns and c not in ("params", "levels"))
     param_keys: list[str] = []
     for row in rows:
         param_keys.extend(k for k in row["params"] if k not in param_keys)
     buffer = io.StringIO()
     writer = csv.writer(buffer, lineterminator="\n")
-    writer.writerow(columns + [f"param:{k}" for k in param_keys])
+    writer.writerow(columns + [f"level:{a}" for a in experiment.axes] + [f"param:{k}" for k in param_keys])
     for row in rows:
         cells = [_csv_cell(row.get(c, "")) for c in columns]
+        cells += [_csv_cell(row["levels"].get(a, "")) for a in experiment.axes]
         cells += [_csv_cell(row["params"].get(k, "")) for k in param_keys]
         writer.writerow(cells)
     output.write_text(run_dir / "table.csv", buffer.getvalue())
@@ -918,21 +1151,22 @@ def run_experiment(
         output.write_json(run_dir / "provenance.json", _json_safe(provenance(experiment, config_sha, threads)))
         output.write_text(hash_file, config_sha + "\n")
 
-    reference_image = None
+    reference_images: dict[str, np.ndarray] = {}  # references come first
     bar = _progress(experiment.variants, total=len(experiment.variants), enabled=progress,
                     desc=experiment.name)
     for variant in bar:
         if hasattr(bar, "set_postfix_str"):
             bar.set_postfix_str(variant.name[:40])
+        is_reference = variant.reference == variant.name
         if _marker_valid(run_dir, variant, config_sha) is not None:
-            image = None
-            if reference_image is None:  # the reference comes first: reload it for the metrics
-                image = np.load(run_dir / f"{variant.stem}.npy", allow_pickle=False)
+            if is_reference:  # reload it for the metrics of the variants measured against it
+                reference_images[variant.name] = np.load(run_dir / f"{variant.stem}.npy", allow_pickle=False)
         else:
-            image = _run_variant(experiment, variant, run_dir, config_sha, reference_image=reference_image,
+            image = _run_variant(experiment, variant, run_dir, config_sha,
+                                 reference_image=None if is_reference else reference_images[variant.reference],
                                  render_fn=render_fn, threads=threads)
-        if reference_image is None:
-            reference_image = image
+            if is_reference:
+                reference_images[variant.name] = image
 
     _write_tables(run_dir, experiment, _table_rows(experiment, run_dir))
     if report:

@@ -28,9 +28,24 @@ __all__ = [
 ]
 
 
+def _read_umask() -> int:
+    """The process umask, read once at import (``os.umask`` can only be read by setting it)."""
+    old = os.umask(0)
+    os.umask(old)
+    return old
+
+
+#: Mode of every written file: what ``open()`` would give, ``0o666 & ~umask`` (``mkstemp``
+#: alone creates 0600 files, unreadable by the group that shares a results folder).
+FILE_MODE = 0o666 & ~_read_umask()
+
+
 @contextlib.contextmanager
 def atomic_path(path):
-    """Yield a temporary path beside ``path``; rename it over ``path`` when the block succeeds."""
+    """Yield a temporary path beside ``path``; rename it over ``path`` when the block succeeds.
+
+    The file gets mode ``FILE_MODE`` (``0o666 & ~umask``, as ``open()`` would) before the rename.
+    """
     path = Path(path)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     os.close(fd)
@@ -39,6 +54,7 @@ def atomic_path(path):
         yield tmp
         with open(tmp, "rb+") as handle:
             os.fsync(handle.fileno())
+        os.chmod(tmp, FILE_MODE)
         os.replace(tmp, path)
     finally:
         if tmp.exists():

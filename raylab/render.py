@@ -29,6 +29,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from raylab import vectors
 from raylab.plan import make_plan
 from raylab.scene.camera import camera_rays
 from raylab.shading.interpolation import exact_surface_points, phong_normals
@@ -64,10 +65,7 @@ def _normal_matrix(matrix):
     return np.linalg.inv(matrix[:3, :3]).T
 
 
-def _unit(v):
-    length = np.linalg.norm(v, axis=-1, keepdims=True)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        return np.where(length > 0, v / np.where(length > 0, length, 1.0), 0.0)
+_unit = vectors.unit
 
 
 def resolve_lights(scene):
@@ -197,7 +195,6 @@ class _Frame:
             self.lit_hits = [0] * len(self.lights)
             self.shadow_tested = [0] * len(self.lights)
             self.hits = 0
-            self.scene_scale = float(np.max(np.abs(self.tracer.vertices))) if len(self.tracer.vertices) else 1.0
 
     def _gl_material(self, material):
         gl = material.to_gl()
@@ -299,8 +296,8 @@ def _shadow_visibility(frame, points, ng, error, light):
         wi = position - points
         origins = offset_origins(points, ng, wi, error)
         directions = position - origins
-        distance = np.linalg.norm(directions, axis=-1)
-        short = OFFSET_GAMMA * (np.max(np.abs(position)) + np.max(np.abs(origins), axis=-1))
+        distance = vectors.norm(directions)
+        short = OFFSET_GAMMA * (np.max(np.abs(position)) + vectors.max_abs(origins))
         with np.errstate(invalid="ignore", divide="ignore"):
             tfar = np.where(distance > short, 1.0 - short / np.where(distance > 0, distance, 1.0), 0.0)
     if not frame.plan.transparent_objects:
@@ -351,9 +348,9 @@ def _shade(frame, hits, directions, idx):
     """Surface colour I_t (clamped lighting) of hits ``idx``: (m, 3) float64."""
     out = np.zeros((idx.size, 3))
     geom = hits.geom[idx]
-    back_facing = np.einsum("ij,ij->i", directions[idx], hits.ng[idx]) > 0
+    back_facing = vectors.dot(directions[idx], hits.ng[idx]) > 0
     two_side = frame.scene.light_model.two_side
-    for oi in np.unique(geom):
+    for oi in np.flatnonzero(np.bincount(geom, minlength=len(frame.objects))):
         obj = frame.objects[oi]
         in_obj = geom == oi
         for side in (0, 1):
@@ -406,7 +403,7 @@ def _shade_object(frame, obj, side, hits, directions, sel):
     for k, li in enumerate(frame.active):
         d = direct[k]
         if shadows[k]:
-            need = np.flatnonzero(np.any(d > 0, axis=1))
+            need = np.flatnonzero(vectors.any_positive(d))
             frame.shadow_tested[li] += need.size
             if need.size:
                 with frame.timer("shadow"):
@@ -415,7 +412,7 @@ def _shade_object(frame, obj, side, hits, directions, sel):
                 d[need] *= vis[:, None]
                 frame.lit_hits[li] += int(np.count_nonzero(vis > 0))
         else:
-            frame.lit_hits[li] += int(np.count_nonzero(np.any(d > 0, axis=1)))
+            frame.lit_hits[li] += int(np.count_nonzero(vectors.any_positive(d)))
         colour = colour + d
     return np.clip(colour, 0.0, 1.0)
 

@@ -33,6 +33,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from raylab.vectors import dot, max_abs
+
 __all__ = [
     "BACKENDS",
     "Hits",
@@ -65,7 +67,7 @@ def packets_available() -> bool:
 
 def error_bound(points: np.ndarray, extent: np.ndarray | float) -> np.ndarray:
     """Per-point absolute error bound ``γ (‖p‖∞ + extent)`` of hit positions, (n,) float64."""
-    return OFFSET_GAMMA * (np.max(np.abs(points), axis=-1) + extent)
+    return OFFSET_GAMMA * (max_abs(points) + extent)
 
 
 def offset_origins(points, ng, directions, bound) -> np.ndarray:
@@ -82,7 +84,7 @@ def offset_origins(points, ng, directions, bound) -> np.ndarray:
     -------
     (n, 3) float64 origins ``p + sign(d·ng) · bound · ng``.
     """
-    side = np.where(np.einsum("ij,ij->i", directions, ng) >= 0.0, 1.0, -1.0)
+    side = np.where(dot(directions, ng) >= 0.0, 1.0, -1.0)
     return points + (side * bound)[:, None] * ng
 
 

@@ -356,7 +356,7 @@ def test_suite_validates_every_config_before_rendering(tmp_path):
 def test_analysis_entries_are_validated(tmp_path):
     e = ex.load_experiment(_write(tmp_path, VARIANTS, extra='analysis = ["scanline_profile"]'))
     assert e.analysis == ({"type": "scanline_profile", "row_fraction": 0.5, "variants": ["flat", "exact", "gouraud"],
-                           "channel": "luminance"},)
+                           "channel": "luminance", "log_y": False},)
     e = ex.load_experiment(_write(tmp_path, VARIANTS, extra=(
         'analysis = [{ type = "scanline_profile", row_fraction = 0.25, variants = ["flat"], channel = "g" }]')))
     assert e.analysis[0]["row_fraction"] == 0.25 and e.analysis[0]["variants"] == ["flat"]
@@ -370,3 +370,152 @@ def test_analysis_entries_are_validated(tmp_path):
         with pytest.raises(ConfigError) as info:
             ex.load_experiment(_write(tmp_path, VARIANTS, extra=extra))
         assert key in str(info.value)
+
+
+# ----------------------------------------------------------------------------- named axes, groups, computed
+
+GROUPED = """
+[grid.backdrop]
+dark = { "background" = [0.0, 0.0, 0.0] }
+light = { "background" = [0.8, 0.8, 0.8] }
+
+[grid]
+"objects[0].shading" = ["exact", "flat"]
+"""
+
+
+def test_named_axes_reference_per_and_order(tmp_path):
+    path = _write(tmp_path, GROUPED, extra='reference_per = ["backdrop"]').read_text()
+    path = path.replace('reference = "exact"', 'reference = "backdrop=dark,shading=exact"')
+    (tmp_path / "g.toml").write_text(path)
+    e = ex.load_experiment(tmp_path / "g.toml")
+    assert e.axes == ("backdrop", "shading") and e.reference_per == ("backdrop",)
+    by_name = {v.name: v for v in e.variants}
+    # References first: the reference, then the other group's reference.
+    assert [v.name for v in e.variants][:2] == ["backdrop=dark,shading=exact", "backdrop=light,shading=exact"]
+    assert by_name["backdrop=light,shading=flat"].reference == "backdrop=light,shading=exact"
+    assert by_name["backdrop=dark,shading=flat"].reference == "backdrop=dark,shading=exact"
+    assert by_name["backdrop=light,shading=flat"].levels == {"backdrop": "light", "shading": "flat"}
+    assert by_name["backdrop=light,shading=flat"].scene_data["background"] == [0.8, 0.8, 0.8]
+
+    counter = CountingRender()
+    run_dir = ex.run_experiment(tmp_path / "g.toml", results_root=tmp_path / "results", progress=False,
+                                threads=1, render_fn=counter, report=False)
+    rows = {r["variant"]: r for r in _table(run_dir)["rows"]}
+    assert rows["backdrop=light,shading=exact"]["rmse"] == 0.0 and rows["backdrop=light,shading=exact"]["is_reference"]
+    # Each variant is measured against its own group's reference (recomputed from the stored images).
+    flat = np.load(run_dir / "backdrop=light,shading=flat.npy").astype(np.float64)
+    for ref_name, should_match in (("backdrop=light,shading=exact", True), ("backdrop=dark,shading=exact", False)):
+        ref = np.load(run_dir / f"{ref_name}.npy").astype(np.float64)
+        match = rows["backdrop=light,shading=flat"]["rmse"] == pytest.approx(float(np.sqrt(np.mean((flat - ref) ** 2))))
+        assert match == should_match
+    csv_head = (run_dir / "table.csv").read_text().splitlines()[0]
+    assert "level:backdrop" in csv_head and "reference" in csv_head.split(",")
+    # Rerun: the group references are reloaded, nothing rendered again.
+    counter2 = CountingRender()
+    ex.run_experiment(tmp_path / "g.toml", results_root=tmp_path / "results", progress=False, threads=1,
+                      render_fn=counter2, report=False)
+    assert counter2.calls == 0
+
+
+def test_reference_per_errors(tmp_path):
+    for extra, key in [('reference_per = ["nope"]', "experiment.reference_per[0] = 'nope'"),
+                       ('reference_per = "backdrop"', "experiment.reference_per")]:
+        path = _write(tmp_path, GROUPED, extra=extra)
+        path.write_text(path.read_text().replace('reference = "exact"', 'reference = "backdrop=dark,shading=exact"'))
+        with pytest.raises(ConfigError) as info:
+            ex.load_experiment(path)
+        assert key in str(info.value)
+    with pytest.raises(ConfigError, match="must be a grid variant"):  # "exact" is not a grid variant here
+        ex.load_experiment(_write(tmp_path, VARIANTS + GROUPED.replace('"exact", ', ""),
+                                  extra='reference_per = ["backdrop"]'))
+
+
+COMPUTED = """
+[grid]
+"objects[0].material.shininess" = [20.0, 100.0]
+[grid.model]
+phong = {}
+blinn = { "objects[0].material.shininess" = { computed = "blinn_equivalent", view_angle_deg = 0, domain = "plane" } }
+"""
+
+
+def test_computed_blinn_equivalent(tmp_path):
+    path = _write(tmp_path, COMPUTED)
+    text = path.read_text().replace('reference = "exact"', 'reference = "shininess=20.0,model=phong"')
+    text = text.replace('shape = { type = "sphere", subdivisions = 1 }',
+                        'shape = { type = "sphere", subdivisions = 1 }\nmaterial = { shininess = 1.0 }')
+    path.write_text(text)
+    e = ex.load_experiment(path)
+    v = {x.name: x for x in e.variants}
+    for n in (20.0, 100.0):
+        got = v[f"shininess={n!r},model=blinn"].scene_data["objects"][0]["material"]["shininess"]
+        # Narrow lobes in the plane of incidence: cos^n(d) ~ cos^n'(d/2) gives n' ~ 4n (first order).
+        assert 3.85 * n < got < 4.15 * n
+        assert v[f"shininess={n!r},model=blinn"].computed["objects[0].material.shininess"]["from"] == n
+        assert v[f"shininess={n!r},model=phong"].scene_data["objects"][0]["material"]["shininess"] == n
+    bad = text.replace("view_angle_deg = 0", "view_angle_deg = 95")
+    path.write_text(bad)
+    with pytest.raises(ConfigError, match="view_angle_deg = 95"):
+        ex.load_experiment(path)
+    path.write_text(text.replace('computed = "blinn_equivalent"', 'computed = "magic"'))
+    with pytest.raises(ConfigError, match="unknown computed value"):
+        ex.load_experiment(path)
+    path.write_text(text.replace('"objects[0].material.shininess" = { computed', '"objects[0].material.ior" = { computed'))
+    with pytest.raises(ConfigError, match="needs an input"):  # nothing at that key path to transform
+        ex.load_experiment(path)
+
+
+def _grouped(tmp_path, extra):
+    path = _write(tmp_path, GROUPED, extra=extra)
+    path.write_text(path.read_text().replace('reference = "exact"', 'reference = "backdrop=dark,shading=exact"'))
+    return path
+
+
+def test_new_analyses_are_validated(tmp_path):
+    e = ex.load_experiment(_grouped(tmp_path, (
+        'analysis = [{ type = "sweep", x = "backdrop" }, "blinn_fit", { type = "spot_polar", exponents = [2] }]')))
+    assert e.analysis[0]["x"] == "backdrop" and e.analysis[0]["time"] == "ratio"
+    assert e.analysis[1]["phong_exponents"] == [1.0, 8.0, 32.0, 128.0] and e.analysis[2]["exponents"] == [2.0]
+    for extra, key in [
+        ('analysis = ["sweep"]', "experiment.analysis[0].x"),
+        ('analysis = [{ type = "sweep", x = "nope" }]', "experiment.analysis[0].x = 'nope'"),
+        ('analysis = [{ type = "sweep", x = "shading", metric = "ssim" }]', "experiment.analysis[0].metric"),
+        ('analysis = [{ type = "blinn_fit", view_angles_deg = [90] }]', "experiment.analysis[0].view_angles_deg[0]"),
+        ('analysis = [{ type = "blinn_fit", phong_exponents = [0] }]', "experiment.analysis[0].phong_exponents[0]"),
+        ('analysis = [{ type = "spot_polar", cutoff_deg = 200 }]', "experiment.analysis[0].cutoff_deg"),
+    ]:
+        with pytest.raises(ConfigError) as info:
+            ex.load_experiment(_grouped(tmp_path, extra))
+        assert key in str(info.value)
+
+
+def test_default_suite_configs_are_valid():
+    paths = ex.default_experiment_paths()
+    names = {p.stem for p in paths}
+    assert {"shading", "specular", "spot", "attenuation", "viewer", "sampling", "precision"} <= names
+    assert "example_tiny" not in names
+    for path in paths:
+        if path.stem == "transparency":  # another engineer's config: only check that it exists
+            continue
+        e = ex.load_experiment(path)
+        assert e.question.endswith("?") and e.repeats >= 3
+
+
+def test_example_tiny_still_loads():
+    from pathlib import Path
+
+    e = ex.load_experiment(Path(__file__).parent / "data" / "example_tiny.toml")
+    assert e.reference == "exact" and len(e.variants) == 7
+
+
+def test_written_files_get_the_umask_mode(tmp_path):
+    import os
+    import stat
+
+    from raylab import output
+
+    old = os.umask(0)
+    os.umask(old)
+    target = output.write_text(tmp_path / "a.txt", "x")
+    assert stat.S_IMODE(target.stat().st_mode) == 0o666 & ~old

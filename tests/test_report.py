@@ -170,3 +170,70 @@ def test_scanline_profile_analysis_figure(tmp_path):
     page = (run_dir / "report.html").read_text()
     assert base64.b64encode(data).decode() in page
     assert "scanline profile of row 3" in page  # floor(0.5 * 6): the middle row, H // 2
+
+
+def _grid_experiment(tmp_path, analysis, *, write_report=True):
+    path = tmp_path / "sweep.toml"
+    path.write_text(textwrap.dedent(f"""
+        [experiment]
+        name = "sweep"
+        question = "Does the error fall with the level?"
+        reference = "level=1,shading=exact"
+        reference_per = ["level"]
+        repeats = 1
+        warmup = 0
+        metrics = ["rmse", "flip"]
+        analysis = {analysis}
+        [scene.camera]
+        width = 8
+        height = 6
+        [[scene.lights]]
+        position = [2, 2, 4]
+        [[scene.objects]]
+        shape = {{ type = "sphere", subdivisions = 0 }}
+        [grid.level]
+        1 = {{ "camera.fov_deg" = 30 }}
+        4 = {{ "camera.fov_deg" = 31 }}
+        [grid]
+        "objects[0].shading" = ["exact", "flat", "gouraud"]
+    """))
+    return ex.run_experiment(path, results_root=tmp_path / "results", progress=False, threads=1,
+                             render_fn=_stub_render, report=write_report)
+
+
+def test_sweep_blinn_and_spot_figures(tmp_path):
+    run_dir = _grid_experiment(tmp_path, '[{ type = "sweep", x = "level", metric = "rmse", log_x = true, fit_slope = true }, '
+                                         '{ type = "blinn_fit", phong_exponents = [100], view_angles_deg = [0, 45], '
+                                         'domain = "plane" }, { type = "spot_polar", exponents = [1, 4] }]')
+    page = (run_dir / "report.html").read_text()
+    for i, kind in enumerate(["sweep", "blinn_fit", "spot_polar"]):
+        png = (run_dir / "figures" / f"{kind}_{i}.png").read_bytes()
+        assert base64.b64encode(png).decode() in page
+    sweep = json.loads((run_dir / "figures" / "sweep_0.json").read_text())["data"]
+    # The stub's image does not depend on the level: each level's flat error is the same, slope 0,
+    # and rmse = |0.3 - 0.5| * rms(ramp) by hand (ramp = linspace(0, 1, 8)).
+    ramp = np.linspace(0, 1, 8)
+    flat = sweep["series"]["shading=flat"]
+    assert flat["metric"] == pytest.approx([0.2 * np.sqrt(np.mean(ramp ** 2))] * 2, rel=1e-6)
+    assert sweep["slopes"]["shading=flat"] == pytest.approx(0.0, abs=1e-9)
+    assert "shading=exact" not in sweep["slopes"]  # zero error everywhere: nothing to fit
+    blinn = json.loads((run_dir / "figures" / "blinn_fit_1.json").read_text())["data"]
+    assert 3.9 < blinn["blinn_exponents"][0][0] / 100 < 4.1  # n' ~ 4n in the plane of incidence
+    spot = json.loads((run_dir / "figures" / "spot_polar_2.json").read_text())["data"]
+    # Half intensity of cos^c: gamma = arccos(0.5^(1/c)): 60 deg for c = 1, 32.76 deg for c = 4.
+    assert spot["half_intensity_deg"] == pytest.approx([60.0, np.degrees(np.arccos(0.5 ** 0.25))], abs=0.2)
+    assert "level=4,shading=exact" in page and "against level=4,shading=exact" in page
+
+
+def test_unknown_or_failing_analysis_is_an_error(tmp_path):
+    run_dir = _grid_experiment(tmp_path, "[]", write_report=False)
+    resolved_path = run_dir / "config.resolved.json"
+    resolved = json.loads(resolved_path.read_text())
+    resolved["experiment"]["analysis"] = [{"type": "histogram"}]
+    resolved_path.write_text(json.dumps(resolved))
+    with pytest.raises(ValueError, match="histogram"):
+        report.write_report(run_dir)
+    resolved["experiment"]["analysis"] = [{"type": "sweep", "x": "nope", "metric": None}]
+    resolved_path.write_text(json.dumps(resolved))
+    with pytest.raises(RuntimeError, match="sweep"):
+        report.write_report(run_dir)

@@ -119,6 +119,22 @@ def write_report(run_dir: str | os.PathLike) -> Path:
     figures_dir = run_dir / "figures"
     figures_dir.mkdir(exist_ok=True)
 
+    # Analyses first: a failing analysis is an error and stops the report before anything else.
+    exp = resolved.get("experiment", {})
+    analysis_figures: list[tuple[str, str, bytes]] = []
+    for i, entry in enumerate(exp.get("analysis", [])):
+        kind = entry.get("type") if isinstance(entry, dict) else entry
+        if kind not in _ANALYSIS_FIGURES:
+            raise ValueError(f"{run_dir}: analysis {i} has unknown type {kind!r}; known: {sorted(_ANALYSIS_FIGURES)}")
+        try:
+            png_bytes, caption, data = _ANALYSIS_FIGURES[kind](run_dir, resolved, table, entry, name)
+        except Exception as exc:  # a failing analysis is an error: say which one
+            raise RuntimeError(f"{run_dir}: analysis {i} ({kind}) failed: {exc}") from exc
+        fname = f"figures/{kind}_{i}.png"
+        output.write_bytes(run_dir / fname, png_bytes)
+        output.write_json(run_dir / f"figures/{kind}_{i}.json", _json_safe({"analysis": entry, "data": data}))
+        analysis_figures.append((caption, fname, png_bytes))
+
     names = [str(r["variant"]) for r in rows]
     is_ref = [bool(r.get("is_reference", r["variant"] == reference)) for r in rows]
     per_group = bool(table.get("reference_per"))
@@ -153,7 +169,6 @@ def write_report(run_dir: str | os.PathLike) -> Path:
         captions.append(", ".join(bits))
         short.append(", ".join(brief))
 
-    exp = resolved.get("experiment", {})
     figure_list: list[tuple[str, str, bytes]] = []
     if err_name:
         pareto = _figures.pareto_png(names, times, errors, error_label=err_name,
@@ -211,18 +226,7 @@ def write_report(run_dir: str | os.PathLike) -> Path:
         for i, r in enumerate(rows)
     ]
     figure_list.append(("variants (top) and FLIP error maps (below)", "figures/grid.png", grid))
-    for i, entry in enumerate(exp.get("analysis", [])):
-        kind = entry.get("type") if isinstance(entry, dict) else entry
-        if kind not in _ANALYSIS_FIGURES:
-            raise ValueError(f"{run_dir}: analysis {i} has unknown type {kind!r}; known: {sorted(_ANALYSIS_FIGURES)}")
-        try:
-            png_bytes, caption, data = _ANALYSIS_FIGURES[kind](run_dir, resolved, table, entry, name)
-        except Exception as exc:  # a failing analysis is an error: say which one
-            raise RuntimeError(f"{run_dir}: analysis {i} ({kind}) failed: {exc}") from exc
-        fname = f"figures/{kind}_{i}.png"
-        output.write_bytes(run_dir / fname, png_bytes)
-        output.write_json(run_dir / f"figures/{kind}_{i}.json", _json_safe({"analysis": entry, "data": data}))
-        figure_list.append((caption, fname, png_bytes))
+    figure_list.extend(analysis_figures)
     if stages_fig is not None:
         figure_list.append(("median seconds per render stage", "figures/stages.png", stages_fig))
     figure_list.append(("results table", "figures/table.png", table_fig))
@@ -254,8 +258,12 @@ def _scanline_figure(run_dir: Path, resolved: dict, table: dict, entry: dict, ti
         data[vname] = {"intensity": intensity, "derivative": derivative}
     png_bytes = _figures.scanline_png(series, row=row, channel=entry["channel"], reference=table.get("reference"),
                                       title=title, log_y=entry.get("log_y", False))
-    caption = (f"scanline profile of row {row} ({entry['channel']}, linear) and its derivative: "
-               "Gouraud's Mach bands show as jumps of the derivative at facet edges")
+    caption = (f"scanline profile of row {row} ({entry['channel']}, linear{', log axis' if entry.get('log_y') else ''}) "
+               "and its derivative (steps to and from the background are clipped)")
+    scenes = {v["name"]: v.get("scene", {}) for v in resolved["variants"]}
+    if any(o.get("shading") == "gouraud" for n in entry["variants"] for o in scenes[n].get("objects", [])
+           if isinstance(o, dict)):
+        caption += ": Gouraud's Mach bands show as jumps of the derivative at facet edges"
     return png_bytes, caption, {"row": row, "series": data}
 
 
@@ -284,7 +292,12 @@ def _sweep_figure(run_dir: Path, resolved: dict, table: dict, entry: dict, title
             x_levels.append(level)
     numeric = all(math.isfinite(_level_value(lv)) for lv in x_levels)
     positions = {lv: (_level_value(lv) if numeric else float(i)) for i, lv in enumerate(x_levels)}
-    seconds = {r["variant"]: _float(r["seconds_median"]) for r in rows}
+    stage = entry.get("stage")
+    time_col = f"seconds.{stage}" if stage else "seconds_median"
+    if stage and not any(time_col in r for r in rows):
+        stages = sorted(c.removeprefix("seconds.") for r in rows for c in r if c.startswith("seconds."))
+        raise ValueError(f"no render stage {stage!r} in the statistics; stages: {sorted(set(stages))}")
+    seconds = {r["variant"]: _float(r.get(time_col)) for r in rows}
     series: dict[str, dict[str, list]] = {}
     for r in grid_rows:
         key = ",".join(f"{a}={r['levels'][a]}" for a in axes if a in r["levels"]) or metric
@@ -307,13 +320,22 @@ def _sweep_figure(run_dir: Path, resolved: dict, table: dict, entry: dict, title
                 slopes[key] = float(np.polyfit(np.log(x[ok]), np.log(y[ok]), 1)[0])
     png_bytes = _figures.sweep_png(series, x_label=x_axis, metric=metric, tick_labels=None if numeric else x_levels,
                                    log_x=entry.get("log_x", False), log_y=entry.get("log_y", True),
-                                   time=entry.get("time", "ratio"), slopes=slopes, title=title)
-    caption = f"{metric} (top) and median render time (bottom) against {x_axis}, one line per {', '.join(axes) or 'run'}"
+                                   time=entry.get("time", "ratio"), slopes=slopes, title=title,
+                                   time_label=f"{stage} stage" if stage else "render")
+    what = f"median time of the {stage} stage" if stage else "median render time"
+    caption = f"{metric} (top) and {what} (bottom) against {x_axis}, one line per {', '.join(axes) or 'run'}"
     if entry.get("time", "ratio") == "ratio":
         caption += "; time as a ratio to the time of the variant's reference"
     if slopes:
         caption += "; fitted log-log slopes: " + ", ".join(f"{k}: {v:.3g}" for k, v in slopes.items())
-    return png_bytes, caption, {"metric": metric, "series": series, "slopes": slopes}
+    median_ratio = {k: float(np.nanmedian(s["time_ratio"])) for k, s in series.items()
+                    if np.isfinite(s["time_ratio"]).any()}
+    if median_ratio and entry.get("time", "ratio") == "ratio":
+        caption += ("; median over the levels of the time ratio to the reference: "
+                    + ", ".join(f"{k}: {v:.3g}" for k, v in median_ratio.items()))
+    caption += ". Zero errors (the references) are not drawn on a log axis"
+    return png_bytes, caption, {"metric": metric, "series": series, "slopes": slopes, "time_stage": stage,
+                                "median_time_ratio": median_ratio}
 
 
 def _blinn_fit_figure(run_dir: Path, resolved: dict, table: dict, entry: dict, title: str):

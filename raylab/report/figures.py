@@ -13,13 +13,16 @@ from collections.abc import Sequence
 import numpy as np
 
 __all__ = [
+    "blinn_fit_png",
     "error_map_png",
     "image_grid_png",
     "pareto_front",
     "pareto_png",
     "read_png",
     "scanline_png",
+    "spot_polar_png",
     "stage_times_png",
+    "sweep_png",
     "table_png",
 ]
 
@@ -112,8 +115,8 @@ def pareto_front(times, errors) -> np.ndarray:
     return valid & ~dominated
 
 
-def pareto_png(names: Sequence[str], times, errors, *, error_label: str, reference: str | None = None,
-               title: str = "") -> bytes:
+def pareto_png(names: Sequence[str], times, errors, *, error_label: str,
+               reference: str | Sequence[str] | None = None, title: str = "") -> bytes:
     """Scatter of error against time with the Pareto front drawn and its points labelled.
 
     Parameters
@@ -124,8 +127,8 @@ def pareto_png(names: Sequence[str], times, errors, *, error_label: str, referen
         Median seconds and error against the reference.
     error_label : str
         Y-axis label (the metric name).
-    reference : str, optional
-        The reference variant, drawn as a star.
+    reference : str or sequence of str, optional
+        The reference variant(s), drawn as stars.
     title : str
         Figure title.
 
@@ -134,12 +137,13 @@ def pareto_png(names: Sequence[str], times, errors, *, error_label: str, referen
     bytes
         PNG contents.
     """
+    refs = {reference} if isinstance(reference, str) else set(reference or ())
     t = np.asarray(times, dtype=np.float64)
     e = np.asarray(errors, dtype=np.float64)
     front = pareto_front(t, e)
     fig = _figure(7.0, 4.6)
     ax = fig.add_subplot(1, 1, 1)
-    is_ref = np.array([n == reference for n in names], dtype=bool)
+    is_ref = np.array([n in refs for n in names], dtype=bool)
     ax.scatter(t[~front & ~is_ref], e[~front & ~is_ref], s=28, color="0.55", label="dominated", zorder=2)
     ax.scatter(t[front & ~is_ref], e[front & ~is_ref], s=42, color="tab:red", label="Pareto front", zorder=3)
     if is_ref.any():
@@ -151,6 +155,19 @@ def pareto_png(names: Sequence[str], times, errors, *, error_label: str, referen
         if front[i] or is_ref[i] or not many:
             ax.annotate(name, (t[i], e[i]), xytext=(4, 4), textcoords="offset points", fontsize=7,
                         parse_math=False)
+    # Errors spanning decades: a symmetric-log axis (linear below the smallest positive error,
+    # so the references' zero stays drawn); times spanning a decade: a log axis.
+    positive = e[np.isfinite(e) & (e > 0)]
+    if positive.size and positive.max() / positive.min() > 30:
+        ax.set_yscale("symlog", linthresh=float(positive.min()))
+        ax.set_ylim(bottom=0.0)
+    finite_t = t[np.isfinite(t) & (t > 0)]
+    if finite_t.size and finite_t.max() / finite_t.min() > 10:
+        from matplotlib.ticker import FuncFormatter, NullFormatter
+
+        ax.set_xscale("log")
+        ax.xaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+        ax.xaxis.set_minor_formatter(NullFormatter())
     ax.set_xlabel("time per render, median (s)")
     ax.set_ylabel(f"{error_label} against the reference (lower is better)", parse_math=False)
     if title:
@@ -276,7 +293,7 @@ def stage_times_png(names: Sequence[str], stages: Sequence[str], seconds, *, tit
 
 
 def scanline_png(series: Sequence[tuple[str, np.ndarray, np.ndarray, np.ndarray]], *, row: int,
-                 channel: str, reference: str | None = None, title: str = "") -> bytes:
+                 channel: str, reference: str | None = None, title: str = "", log_y: bool = False) -> bytes:
     """Intensity along one image row (top panel) and its derivative (bottom panel), per variant.
 
     Parameters
@@ -291,6 +308,8 @@ def scanline_png(series: Sequence[tuple[str, np.ndarray, np.ndarray, np.ndarray]
         Drawn black and dashed.
     title : str
         Figure title.
+    log_y : bool
+        Intensity on a log axis (zeros are not drawn).
 
     Returns
     -------
@@ -304,6 +323,24 @@ def scanline_png(series: Sequence[tuple[str, np.ndarray, np.ndarray, np.ndarray]
         style = {"color": "black", "linestyle": "--", "linewidth": 1.4} if name == reference else {"linewidth": 1.0}
         top.plot(x, intensity, label=name[:48], drawstyle="steps-mid", **style)
         bottom.plot(x, derivative, drawstyle="steps-mid", **style)
+    if log_y:
+        top.set_yscale("log")
+    # Derivative axis: fit the slopes inside objects, not the steps to and from the
+    # background (zero intensity), which would flatten everything else; they are clipped.
+    inner = []
+    for _, _, intensity, derivative in series:
+        i = np.asarray(intensity, float)
+        lit = i > 0
+        keep = lit.copy()
+        keep[1:] &= lit[:-1]
+        keep[:-1] &= lit[1:]
+        inner.append(np.asarray(derivative, float)[keep])
+    inner = np.concatenate(inner) if inner else np.zeros(0)
+    inner = inner[np.isfinite(inner)]
+    if inner.size:
+        lo, hi = float(inner.min()), float(inner.max())
+        pad = 0.1 * max(hi - lo, 1e-12)
+        bottom.set_ylim(lo - pad, hi + pad)
     top.set_ylabel(f"linear {channel}")
     bottom.set_ylabel(f"d {channel} / dx (per pixel)")
     bottom.set_xlabel(f"pixel column along row {row}")
@@ -314,6 +351,189 @@ def scanline_png(series: Sequence[tuple[str, np.ndarray, np.ndarray, np.ndarray]
         text.set_parse_math(False)
     if title:
         top.set_title(title, parse_math=False)
+    fig.tight_layout()
+    return _png_bytes(fig)
+
+
+def sweep_png(series: dict[str, dict[str, Sequence[float]]], *, x_label: str, metric: str,
+              tick_labels: Sequence[str] | None = None, log_x: bool = False, log_y: bool = True,
+              time: str = "ratio", slopes: dict[str, float] | None = None, title: str = "",
+              time_label: str = "render") -> bytes:
+    """A metric (top) and the render time (bottom) against one grid axis, one line per series.
+
+    Parameters
+    ----------
+    series : dict
+        Series name -> ``{"x", "metric", "seconds", "time_ratio"}`` lists of equal length.
+    x_label, metric : str
+        Axis labels (plain text).
+    tick_labels : sequence of str, optional
+        Categorical levels: ``x`` are then positions ``0..k-1`` labelled with these.
+    log_x, log_y : bool
+        Log axes (``log_y`` applies to the metric; non-positive values are not drawn there,
+        so a reference's zero error disappears).
+    time : {"ratio", "seconds"}
+        Bottom panel: ``time_ratio`` (time over the reference's, log axis, 1 marked) or seconds.
+    slopes : dict, optional
+        Series name -> fitted log-log slope, appended to the legend.
+    title : str
+        Figure title.
+    time_label : str
+        What was timed (``"render"`` or ``"<stage> stage"``), for the bottom axis label.
+
+    Returns
+    -------
+    bytes
+        PNG contents.
+    """
+    slopes = slopes or {}
+    fig = _figure(7.5, 6.4)
+    top = fig.add_subplot(2, 1, 1)
+    bottom = fig.add_subplot(2, 1, 2, sharex=top)
+    for i, (name, s) in enumerate(series.items()):
+        x = np.asarray(s["x"], dtype=np.float64)
+        y = np.asarray(s["metric"], dtype=np.float64)
+        order = np.argsort(x, kind="stable")
+        x, y = x[order], y[order]
+        shown = (y > 0) if log_y else np.isfinite(y)
+        label = name[:48] + (f" (slope {slopes[name]:.2f})" if name in slopes else "")
+        marker = "os^vDPX*<>"[i % 10]
+        top.plot(x[shown], y[shown], marker=marker, markersize=4, linewidth=1.2, label=label)
+        t = np.asarray(s["time_ratio" if time == "ratio" else "seconds"], dtype=np.float64)[order]
+        bottom.plot(x, t, marker=marker, markersize=4, linewidth=1.2)
+    from matplotlib.ticker import FuncFormatter, NullFormatter
+
+    plain = FuncFormatter(lambda v, _: f"{v:g}")
+    if log_y:
+        top.set_yscale("log")
+    if log_x:
+        top.set_xscale("log")
+        if tick_labels is None:  # ticks at the levels themselves, written plainly
+            levels = sorted({float(v) for s in series.values() for v in s["x"] if float(v) > 0})
+            bottom.set_xticks(levels)
+            bottom.xaxis.set_major_formatter(plain)
+            bottom.xaxis.set_minor_formatter(NullFormatter())
+    times = np.concatenate([np.asarray(s["time_ratio" if time == "ratio" else "seconds"], float)
+                            for s in series.values()])
+    times = times[np.isfinite(times) & (times > 0)]
+    if times.size and times.max() / times.min() > 10:
+        bottom.set_yscale("log")
+    bottom.yaxis.set_major_formatter(plain)
+    bottom.yaxis.set_minor_formatter(NullFormatter())
+    if time == "ratio":
+        bottom.axhline(1.0, color="black", linewidth=0.8, linestyle=":")
+        bottom.set_ylabel(f"median {time_label} time / reference's", parse_math=False)
+    else:
+        bottom.set_ylabel(f"median {time_label} time (s)", parse_math=False)
+    top.set_ylabel(f"{metric} against the reference", parse_math=False)
+    bottom.set_xlabel(x_label, parse_math=False)
+    if tick_labels is not None:
+        bottom.set_xticks(range(len(tick_labels)), [str(t) for t in tick_labels])
+        for label in bottom.get_xticklabels():
+            label.set_parse_math(False)
+    for ax in (top, bottom):
+        ax.grid(True, alpha=0.3, which="both")
+    legend = top.legend(fontsize=7, loc="best")
+    for text in legend.get_texts():
+        text.set_parse_math(False)
+    if title:
+        top.set_title(title, parse_math=False)
+    fig.tight_layout()
+    return _png_bytes(fig)
+
+
+def blinn_fit_png(phong_exponents: Sequence[float], view_angles_deg: Sequence[float], blinn_exponents,
+                  residual_rms, residual_rms_unfitted, *, domain: str, title: str = "") -> bytes:
+    """Fitted Blinn-Phong exponent over the Phong one (left) and the fit's residuals (right).
+
+    Parameters
+    ----------
+    phong_exponents : (P,) floats
+        Phong exponents ``n``, one line each.
+    view_angles_deg : (A,) floats
+        View angles (degrees from the normal), the x axis.
+    blinn_exponents, residual_rms, residual_rms_unfitted : (P, A) float arrays
+        From :func:`raylab.analysis.fit_blinn_exponent`: ``n'``, the RMS difference of the
+        lobes with ``n'`` and with ``n' = n``.
+    domain : str
+        The fit's domain of light directions (for the title).
+    title : str
+        Figure title.
+
+    Returns
+    -------
+    bytes
+        PNG contents.
+    """
+    n = np.asarray(phong_exponents, dtype=np.float64)
+    views = np.asarray(view_angles_deg, dtype=np.float64)
+    ratio = np.asarray(blinn_exponents, dtype=np.float64) / n[:, None]
+    fig = _figure(10.0, 4.2)
+    left = fig.add_subplot(1, 2, 1)
+    right = fig.add_subplot(1, 2, 2)
+    for i, exponent in enumerate(n):
+        colour = f"C{i % 10}"
+        left.plot(views, ratio[i], marker="os^vD"[i % 5], color=colour, label=f"Phong n = {exponent:g}")
+        right.plot(views, np.asarray(residual_rms)[i], marker="os^vD"[i % 5], color=colour,
+                   label=f"n = {exponent:g}, fitted n'")
+        right.plot(views, np.asarray(residual_rms_unfitted)[i], marker="os^vD"[i % 5], color=colour,
+                   linestyle=":", label=f"n = {exponent:g}, n' = n")
+    left.axhline(4.0, color="black", linewidth=0.8, linestyle="--", label="n' = 4n (narrow lobe, plane of incidence)")
+    left.set_xlabel("view angle from the normal (degrees)")
+    left.set_ylabel("fitted Blinn-Phong exponent n' / Phong n")
+    left.set_title(f"best Blinn-Phong exponent ({domain} fit)", fontsize=9, parse_math=False)
+    right.set_yscale("log")
+    right.set_xlabel("view angle from the normal (degrees)")
+    right.set_ylabel("RMS difference of the lobes")
+    right.set_title("residual: fitted (solid) vs same exponent (dotted)", fontsize=9)
+    for ax in (left, right):
+        ax.grid(True, alpha=0.3, which="both")
+        ax.legend(fontsize=6, loc="best")
+    if title:
+        fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    return _png_bytes(fig)
+
+
+def spot_polar_png(exponents: Sequence[float], gamma, values, *, half_angles_deg: Sequence[float] | None = None,
+                   cutoff_deg: float = 90.0, title: str = "") -> bytes:
+    """Goniometric diagrams: relative spot intensity against direction, in polar coordinates.
+
+    Parameters
+    ----------
+    exponents : (E,) floats
+        Spot exponents ``c``, one curve each.
+    gamma : (G,) float array
+        Angles from the spot axis, radians, in [-π, π].
+    values : (E, G) float array
+        Relative intensity, e.g. :func:`raylab.analysis.spot_polar_diagram`.
+    half_angles_deg : (E,) floats, optional
+        Half-intensity angle of each curve, for the legend.
+    cutoff_deg : float
+        The cone half-angle (for the title).
+    title : str
+        Figure title.
+
+    Returns
+    -------
+    bytes
+        PNG contents. The spot axis points down (theta = 0 at the bottom), as a lamp.
+    """
+    fig = _figure(6.0, 5.4)
+    ax = fig.add_subplot(1, 1, 1, projection="polar")
+    ax.set_theta_zero_location("S")
+    for i, c in enumerate(exponents):
+        label = f"cos^{c:g}"
+        if half_angles_deg is not None and np.isfinite(half_angles_deg[i]):
+            label += f" (half intensity at {half_angles_deg[i]:.1f} deg)"
+        ax.plot(np.asarray(gamma), np.asarray(values)[i], linewidth=1.5, label=label)
+    ax.set_rmax(1.05)
+    ax.set_rticks([0.25, 0.5, 0.75, 1.0])
+    ax.set_title((title + ": " if title else "") + f"goniometric diagram, cutoff {cutoff_deg:g} deg",
+                 fontsize=9, parse_math=False, pad=14)
+    legend = ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, 0.93))
+    for text in legend.get_texts():
+        text.set_parse_math(False)
     fig.tight_layout()
     return _png_bytes(fig)
 

@@ -100,7 +100,7 @@ def report_html(
         "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">"
         f"<title>raylab: {esc(title)}</title><style>{_STYLE}</style></head><body>"
         f"<h1>{esc(title)}</h1><p class=\"question\">{esc(question)}</p>"
-        f"<h2>Error against time</h2>{figure_html}"
+        f"<h2>Error against time, and figures</h2>{figure_html}"
         f"<h2>Results</h2>{table}{note_html}"
         f"<h2>Images and error maps</h2><div class=\"grid\">{card_html}</div>"
         f"<h2>Provenance</h2><dl class=\"prov\">{prov}</dl>"

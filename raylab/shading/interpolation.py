@@ -12,6 +12,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from raylab.vectors import norm
+
 __all__ = ["exact_surface_points", "phong_normals", "signed_distance"]
 
 
@@ -36,10 +38,10 @@ def phong_normals(vertex_normals, tri, u, v, fallback):
     u = np.asarray(u, dtype=np.float64)[:, None]
     v = np.asarray(v, dtype=np.float64)[:, None]
     n = (1 - u - v) * vertex_normals[tri[:, 0]] + u * vertex_normals[tri[:, 1]] + v * vertex_normals[tri[:, 2]]
-    length = np.linalg.norm(n, axis=1, keepdims=True)
-    ok = length[:, 0] > 0
+    length = norm(n)
+    ok = length > 0
     out = np.array(fallback, dtype=np.float64, copy=True)
-    out[ok] = n[ok] / length[ok]
+    out[ok] = n[ok] / length[ok, None]
     return out
 
 
