@@ -32,7 +32,8 @@ import numpy as np
 from raylab import vectors
 from raylab.plan import make_plan
 from raylab.scene.camera import camera_rays
-from raylab.shading.interpolation import exact_surface_points, phong_normals
+from raylab import _geometry_kernels as kernels
+from raylab.shading.interpolation import exact_surface_points
 from raylab.trace import OFFSET_GAMMA, Tracer, error_bound, offset_origins
 
 __all__ = ["Render", "render", "resolve_lights"]
@@ -292,14 +293,11 @@ def _shadow_visibility(frame, points, ng, error, light):
         directions = np.broadcast_to(_unit(position), points.shape)
         origins = offset_origins(points, ng, directions, error)
         tfar = np.full(points.shape[0], np.inf)
-    else:
-        wi = position - points
-        origins = offset_origins(points, ng, wi, error)
-        directions = position - origins
-        distance = vectors.norm(directions)
-        short = OFFSET_GAMMA * (np.max(np.abs(position)) + vectors.max_abs(origins))
-        with np.errstate(invalid="ignore", divide="ignore"):
-            tfar = np.where(distance > short, 1.0 - short / np.where(distance > 0, distance, 1.0), 0.0)
+    else:  # compiled: origins pushed past the error bound, stopping short of the light
+        n = points.shape[0]
+        origins, directions, tfar = np.empty((n, 3)), np.empty((n, 3), np.float32), np.empty(n, np.float32)
+        kernels.shadow_rays(np.ascontiguousarray(points), np.ascontiguousarray(ng), np.ascontiguousarray(error),
+                            position, float(np.max(np.abs(position))), OFFSET_GAMMA, origins, directions, tfar)
     if not frame.plan.transparent_objects:
         return np.where(frame.tracer.occluded(origins, directions, tfar=tfar, kind="shadow"), 0.0, 1.0)
     return _transmitted_visibility(frame, origins, directions, tfar)
@@ -374,8 +372,9 @@ def _shade_object(frame, obj, side, hits, directions, sel):
     shadows = [frame.plan.lights[li].shadows for li in frame.active]
     if obj.shading in ("phong", "exact"):
         if obj.shading == "phong":
-            normals = phong_normals(obj.vertex_normals, obj.faces[local_face], hits.u[sel], hits.v[sel],
-                                    obj.face_normals[local_face])
+            normals = np.empty((sel.size, 3))
+            kernels.phong_normals(obj.vertex_normals, obj.faces, local_face, hits.u[sel], hits.v[sel],
+                                  obj.face_normals, normals)
             points = p
         else:  # on the true primitive: the analytic point along the ray and its normal there
             p_obj = _transform_points(obj.object_from_world, p)

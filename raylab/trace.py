@@ -236,8 +236,9 @@ class Tracer:
         else:
             tfar = np.array(np.broadcast_to(tfar, (n,)), dtype=np.float32)
         with np.errstate(invalid="ignore", over="ignore"):
-            bad = ~(np.isfinite(directions).all(axis=1) & np.isfinite(origins).all(axis=1)
-                    & np.any(directions != 0, axis=1) & (tfar > 0))
+            d_size = max_abs(directions)  # NaN propagates through np.maximum
+            o_size = max_abs(origins)
+            bad = ~(np.isfinite(d_size) & (d_size > 0) & np.isfinite(o_size) & (tfar > 0))
         if bad.any():
             directions = directions.copy()
             origins = origins.copy()
@@ -325,7 +326,7 @@ class Tracer:
         )
 
     def _refine(self, t, prim, geom, u, v) -> Hits:
-        from raylab._refine_kernel import refine
+        from raylab._geometry_kernels import refine
 
         n = t.shape[0]
         hits = Hits(

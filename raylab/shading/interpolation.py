@@ -31,6 +31,11 @@ def phong_normals(vertex_normals, tri, u, v, fallback):
     -------
     (n, 3) float64 unit normals.
 
+    Notes
+    -----
+    ``raylab._geometry_kernels.phong_normals`` is its compiled twin (the renderer's path);
+    ``tests/test_geometry_kernels.py`` checks they agree.
+
     References
     ----------
     Phong (1975), Illumination for computer generated pictures, CACM 18(6).

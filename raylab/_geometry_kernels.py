@@ -1,0 +1,112 @@
+"""Compiled (numba) twins of the renderer's per-hit geometry, for the hot path.
+
+Each kernel runs the same formula as a numpy function that stays its statement and its
+test reference:
+
+- ``refine``: ``raylab.trace`` hit refinement, ``p = (1 − u − v) v0 + u v1 + v v2`` in float64,
+  ``ng`` the float64 face normal, ``error = γ (‖p‖∞ + extent(face))``;
+- ``phong_normals``: ``raylab.shading.interpolation.phong_normals``;
+- ``shadow_rays``: the origins, directions and ``tfar`` of shadow rays toward a positional
+  light, as ``raylab.render._shadow_visibility`` builds them with ``trace.offset_origins``.
+
+Serial loops: numba's parallel launch costs more than these passes (measured 8 ms per batch
+with a busy second core); the ray casting around them is what runs on both cores.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+_JIT = dict(cache=True, fastmath=False, error_model="numpy")
+
+
+@numba.njit(**_JIT)
+def refine(t, prim, geom, u, v, face_offset, faces, vertices, face_normals, face_extent, gamma,
+           t_out, position, ng, uu, vv, face_out, error):
+    n = t.shape[0]
+    for i in range(n):
+        p = prim[i]
+        if p < 0:
+            t_out[i] = np.inf
+            face_out[i] = -1
+            for k in range(3):
+                position[i, k] = 0.0
+                ng[i, k] = 0.0
+            uu[i] = 0.0
+            vv[i] = 0.0
+            error[i] = 0.0
+            continue
+        f = face_offset[geom[i]] + p
+        a = np.float64(u[i])
+        b = np.float64(v[i])
+        c = 1.0 - a - b
+        i0 = faces[f, 0]
+        i1 = faces[f, 1]
+        i2 = faces[f, 2]
+        mag = 0.0
+        for k in range(3):
+            x = c * vertices[i0, k] + a * vertices[i1, k] + b * vertices[i2, k]
+            position[i, k] = x
+            ng[i, k] = face_normals[f, k]
+            if abs(x) > mag:
+                mag = abs(x)
+        t_out[i] = t[i]
+        uu[i] = a
+        vv[i] = b
+        face_out[i] = f
+        error[i] = gamma * (mag + face_extent[f])
+
+
+@numba.njit(**_JIT)
+def phong_normals(vertex_normals, faces, local_face, u, v, face_normals, out):
+    """out[i] = normalize((1−u−v) n0 + u n1 + v n2), or the face normal where that vanishes."""
+    for i in range(local_face.shape[0]):
+        f = local_face[i]
+        a = np.float64(u[i])
+        b = np.float64(v[i])
+        c = 1.0 - a - b
+        i0 = faces[f, 0]
+        i1 = faces[f, 1]
+        i2 = faces[f, 2]
+        x = c * vertex_normals[i0, 0] + a * vertex_normals[i1, 0] + b * vertex_normals[i2, 0]
+        y = c * vertex_normals[i0, 1] + a * vertex_normals[i1, 1] + b * vertex_normals[i2, 1]
+        z = c * vertex_normals[i0, 2] + a * vertex_normals[i1, 2] + b * vertex_normals[i2, 2]
+        length = math.sqrt(x * x + y * y + z * z)
+        if length > 0:
+            out[i, 0] = x / length
+            out[i, 1] = y / length
+            out[i, 2] = z / length
+        else:
+            out[i, 0] = face_normals[f, 0]
+            out[i, 1] = face_normals[f, 1]
+            out[i, 2] = face_normals[f, 2]
+
+
+@numba.njit(**_JIT)
+def shadow_rays(points, ng, error, light, light_short, gamma, origins, directions, tfar):
+    """Shadow rays toward a positional light (float32 out, ready for Embree).
+
+    origin = p + sign(ng·(L − p)) · error · ng; direction = L − origin;
+    tfar = 1 − short / |direction| with short = γ (‖L‖∞ + ‖origin‖∞), 0 when |direction| <= short.
+    """
+    for i in range(points.shape[0]):
+        s = 0.0
+        for k in range(3):
+            s += (light[k] - points[i, k]) * ng[i, k]
+        side = 1.0 if s >= 0.0 else -1.0
+        mag = 0.0
+        dd = 0.0
+        for k in range(3):
+            o = points[i, k] + side * error[i] * ng[i, k]
+            d = light[k] - o
+            origins[i, k] = o
+            directions[i, k] = d
+            dd += d * d
+            if abs(o) > mag:
+                mag = abs(o)
+        distance = math.sqrt(dd)
+        short = gamma * (light_short + mag)
+        tfar[i] = 1.0 - short / distance if distance > short else 0.0
