@@ -66,6 +66,45 @@ def measure(name, scene, repeats=5):
     }
 
 
+def measure_scaling(base):
+    """Threads (1 vs 2), pixels (256² .. 2048²), triangles (20k vs 1.3M), lights (1 .. 8)."""
+    import numpy as np
+    from dataclasses import replace
+
+    out = {}
+    t = {f"{n} threads": median(lambda n=n: render(base.with_render(threads=n))) for n in (1, 2)}
+    out["threads"] = {"seconds": t, "ratio": t["1 threads"] / t["2 threads"]}
+    sizes = (256, 512, 1024, 2048)
+    t = {f"{n}x{n}": median(lambda n=n: render(replace(base, camera=replace(base.camera, width=n, height=n))), 3)
+         for n in sizes}
+    slope = np.polyfit(np.log([n * n for n in sizes]), np.log(list(t.values())), 1)[0]
+    out["pixels"] = {"seconds": t, "exponent": float(slope)}
+    from raylab.scene.geometry import make_sphere
+
+    from raylab.render import SceneGeometry
+
+    big = replace(base, objects=(replace(base.objects[0], shape=make_sphere(radius=0.7, subdivisions=8)),)
+                  + base.objects[1:])
+    t = {}
+    for name, scene in (("20k triangles", base), ("1.3M triangles", big)):
+        build = time.perf_counter()
+        geometry = SceneGeometry(scene)
+        t[f"{name} build"] = time.perf_counter() - build
+        t[f"{name} frame"] = median(lambda: render(scene, geometry=geometry), 3)
+        geometry.close()
+    out["triangles"] = {"seconds": t, "ratio": t["1.3M triangles frame"] / t["20k triangles frame"]}
+    light = base.lights[0]
+    counts = (1, 2, 4, 8)
+    t = {f"{k} lights": median(lambda k=k: render(replace(base, lights=tuple(
+        replace(light, name=f"l{i}", gl=replace(light.gl, position=(2.0 + i, 4.0, 3.0 - i, 1.0))) for i in range(k)))), 3)
+        for k in counts}
+    slope = np.polyfit(counts, list(t.values()), 1)
+    fit = np.polyval(slope, counts)
+    out["lights"] = {"seconds": t, "seconds_per_light": float(slope[0]),
+                     "max_relative_deviation_from_linear": float(np.max(np.abs(fit - list(t.values())) / fit))}
+    return out
+
+
 def main(argv=None) -> int:
     quick = "--quick" in (argv or sys.argv[1:])
     direct = load_scene(ROOT / "benchmarks/scenes/direct.toml")
@@ -93,10 +132,16 @@ def main(argv=None) -> int:
               f"{r['ratio_frame_to_rays']:6.2f} {r['mrays_per_s']:8.1f} {r['peak_rss_mib']:8.0f}  {stages}")
     print(f"opaque scene (a) 512x512 with transparency features on / off: {overhead['ratio']:.3f}x "
           f"({featured_s:.4f} s / {plain_s:.4f} s)")
+    scaling = {} if quick else measure_scaling(sized(direct, 512, 512))
+    for name, table in scaling.items():
+        print(f"scaling {name}: " + ", ".join(f"{k}: {v:.4f} s" for k, v in table["seconds"].items())
+              + (f"  -> exponent {table['exponent']:.2f}" if "exponent" in table else "")
+              + (f"  -> ratio {table['ratio']:.2f}" if "ratio" in table else ""))
     out = ROOT / "results" / "bench_frames.json"
     out.parent.mkdir(exist_ok=True)
     out.write_text(json.dumps({"machine": {"cores": os.cpu_count(), "arch": platform.machine()},
-                               "frames": rows, "transparency_features_overhead": overhead}, indent=2))
+                               "frames": rows, "transparency_features_overhead": overhead,
+                               "scaling": scaling}, indent=2))
     return 0
 
 

@@ -36,7 +36,7 @@ from raylab import _geometry_kernels as kernels
 from raylab.shading.interpolation import exact_surface_points
 from raylab.trace import OFFSET_GAMMA, Tracer, error_bound, offset_origins
 
-__all__ = ["Render", "render", "resolve_lights"]
+__all__ = ["Render", "SceneGeometry", "render", "resolve_lights"]
 
 
 @dataclass
@@ -139,40 +139,73 @@ class _Timer:
                 self._stack[-1][1] = now
 
 
+@dataclass
+class _WorldMesh:
+    vertices: np.ndarray  # world (V, 3)
+    faces: np.ndarray  # (F, 3) local vertex indices, outward winding
+    vertex_normals: np.ndarray  # world unit (V, 3)
+    face_normals: np.ndarray  # world unit (F, 3)
+    object_from_world: np.ndarray
+    normal_matrix: np.ndarray
+
+
+class SceneGeometry:
+    """A scene's world-space meshes and its Embree scene, built once, reusable across renders.
+
+    Rendering the same geometry again (timing repeats, a material or light sweep) can pass it
+    to :func:`render` to skip the build; ``stats["seconds"]["setup"]`` then only counts the
+    per-frame preparation. The geometry depends on the objects' shapes and transforms only.
+    """
+
+    def __init__(self, scene, *, threads=None, backend="auto"):
+        self.key = _geometry_key(scene)
+        self.meshes = []
+        for obj in scene.objects:
+            m = obj.world_from_object
+            shape = obj.shape
+            faces = np.asarray(shape.faces, dtype=np.int64)
+            if np.linalg.det(m[:3, :3]) < 0:  # a mirror flips the winding: keep it outward
+                faces = faces[:, ::-1]
+            vertices = _transform_points(m, np.asarray(shape.vertices, dtype=np.float64))
+            nmat = _normal_matrix(m)
+            normals = _unit(np.asarray(shape.vertex_normals, dtype=np.float64) @ nmat.T)
+            corners = vertices[faces]
+            face_normals = _unit(np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0]))
+            self.meshes.append(_WorldMesh(vertices, faces, normals, face_normals, np.linalg.inv(m), nmat))
+        self.tracer = Tracer([(w.vertices, w.faces) for w in self.meshes], threads=threads, backend=backend)
+
+    def close(self):
+        """Release the Embree scene."""
+        self.tracer.close()
+
+
+def _geometry_key(scene):
+    return tuple((id(o.shape), o.world_from_object.tobytes()) for o in scene.objects)
+
+
 class _Frame:
     """Everything one render needs, in world space, plus its counters."""
 
-    def __init__(self, scene, threads, backend, record_rays=None):
+    def __init__(self, scene, geometry, record_rays=None):
         self.scene = scene
         self.timer = _Timer()
         self.plan = make_plan(scene)
         self.dtype = np.float32 if scene.render.precision == "float32" else np.float64
         with self.timer("setup"):
             self.objects = []
-            meshes = []
             model = scene.light_model
-            for i, obj in enumerate(scene.objects):
-                m = obj.world_from_object
-                shape = obj.shape
-                faces = np.asarray(shape.faces, dtype=np.int64)
-                if np.linalg.det(m[:3, :3]) < 0:  # a mirror flips the winding: keep it outward
-                    faces = faces[:, ::-1]
-                vertices = _transform_points(m, np.asarray(shape.vertices, dtype=np.float64))
-                nmat = _normal_matrix(m)
-                normals = _unit(np.asarray(shape.vertex_normals, dtype=np.float64) @ nmat.T)
-                corners = vertices[faces]
-                face_normals = _unit(np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0]))
+            for i, (obj, world) in enumerate(zip(scene.objects, geometry.meshes)):
                 front, back = obj.material, obj.back_material
                 self.objects.append(
                     _Object(
                         index=i,
-                        vertices=vertices,
-                        faces=faces,
-                        vertex_normals=normals,
-                        face_normals=face_normals,
-                        object_from_world=np.linalg.inv(m),
-                        normal_matrix=nmat,
-                        analytic=shape.analytic,
+                        vertices=world.vertices,
+                        faces=world.faces,
+                        vertex_normals=world.vertex_normals,
+                        face_normals=world.face_normals,
+                        object_from_world=world.object_from_world,
+                        normal_matrix=world.normal_matrix,
+                        analytic=obj.shape.analytic,
                         shading=obj.shading,
                         methods=dict(
                             specular_method=obj.specular or model.specular,
@@ -184,8 +217,9 @@ class _Frame:
                         ior=(front.ior, back.ior),
                     )
                 )
-                meshes.append((vertices, faces))
-            self.tracer = Tracer(meshes, threads=threads, backend=backend, recording=record_rays)
+            self.tracer = geometry.tracer
+            self.tracer.rays = {}
+            self.tracer.recording = record_rays
             self.lights = resolve_lights(scene)
             self.active = [i for i, lp in enumerate(self.plan.lights) if lp.enabled]
             cam = scene.camera
@@ -451,16 +485,29 @@ def _radiance(frame, directions, hits, depth, channel=None):
 # ---------------------------------------------------------------------------------------
 # Entry point
 # ---------------------------------------------------------------------------------------
-def render(scene, *, threads=None, backend=None, record_rays=None, keep_tracer=False) -> Render:
+def render(scene, *, threads=None, backend=None, geometry=None, record_rays=None, keep_tracer=False) -> Render:
     """Render ``scene`` (a :class:`raylab.config.Scene`) and return a :class:`Render`.
 
-    ``record_rays``: a list that receives every ray batch cast (see ``Tracer.recording``);
-    ``keep_tracer``: keep the Embree scene open in ``Render.tracer`` (benchmarks re-cast rays).
+    ``geometry``: a :class:`SceneGeometry` of the same objects, to reuse its Embree scene
+    (then ``threads`` and ``backend`` are the geometry's); ``record_rays``: a list that receives
+    every ray batch cast (see ``Tracer.recording``); ``keep_tracer``: keep the Embree scene open in
+    ``Render.tracer`` (benchmarks re-cast the recorded rays).
     """
     start = time.perf_counter()
     options = scene.render
     threads = threads or options.threads or None
-    frame = _Frame(scene, threads, backend or options.backend, record_rays)
+    import numba
+
+    numba.set_num_threads(min(threads or numba.config.NUMBA_NUM_THREADS, numba.config.NUMBA_NUM_THREADS))
+    owned = geometry is None
+    build_start = time.perf_counter()
+    if owned:
+        geometry = SceneGeometry(scene, threads=threads, backend=backend or options.backend)
+    elif geometry.key != _geometry_key(scene):
+        raise ValueError("render(geometry=...) was built for other objects or transforms")
+    build_seconds = time.perf_counter() - build_start
+    frame = _Frame(scene, geometry, record_rays)
+    frame.timer.seconds["setup"] = frame.timer.seconds.get("setup", 0.0) + build_seconds
     cam = scene.camera
     image = np.zeros((cam.height, cam.width, 3), dtype=np.float32)
     depth = np.full((cam.height, cam.width), np.inf, dtype=np.float32)
@@ -479,8 +526,9 @@ def render(scene, *, threads=None, backend=None, record_rays=None, keep_tracer=F
         image[rows] = colour.reshape(samples, nrows, width, 3).mean(axis=0)
         depth[rows] = hits.t.reshape(samples, nrows, width)[0]
         object_id[rows] = hits.geom.reshape(samples, nrows, width)[0]
-    if not keep_tracer:
-        frame.tracer.close()
+    frame.tracer.recording = None
+    if owned and not keep_tracer:
+        geometry.close()
     seconds = dict(frame.timer.seconds)
     seconds["total"] = time.perf_counter() - start
     rays = {"primary": 0, "shadow": 0, "transmission": 0, "refraction": 0, "reflection": 0}

@@ -1,6 +1,7 @@
 """The effects planner: exact ray counts, and it never changes the image."""
 
 import numpy as np
+import pytest
 
 from raylab.config import scene_from_dict
 from raylab.plan import make_plan
@@ -124,3 +125,27 @@ def test_stage_seconds_are_exclusive_and_add_up_to_the_total():
     assert all(v >= 0 for v in seconds.values())
     assert sum(seconds.values()) <= total
     assert sum(seconds.values()) >= 0.8 * total  # the stages cover the frame
+
+
+def test_prepared_geometry_renders_the_same_image_and_counts():
+    from dataclasses import replace
+
+    from raylab.render import SceneGeometry
+
+    scene = scene_from_dict(_doc([{"position": [1.0, 3.0, 2.0, 1.0]}]), source="t")
+    fresh = render(scene)
+    geometry = SceneGeometry(scene, threads=2)
+    try:
+        again = [render(scene, geometry=geometry) for _ in range(2)]
+        # a material change keeps the geometry
+        shiny = replace(scene, objects=(replace(scene.objects[0], material=replace(scene.objects[0].material, diffuse=(1.0, 0.0, 0.0))),) + scene.objects[1:])
+        render(shiny, geometry=geometry)
+        # other transforms do not
+        moved = replace(scene, objects=(replace(scene.objects[0], world_from_object=scene.objects[0].world_from_object * 2),) + scene.objects[1:])
+        with pytest.raises(ValueError, match="other objects"):
+            render(moved, geometry=geometry)
+    finally:
+        geometry.close()
+    for result in again:
+        np.testing.assert_array_equal(result.image, fresh.image)
+        assert result.stats["rays"] == fresh.stats["rays"]
