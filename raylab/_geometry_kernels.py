@@ -20,7 +20,7 @@ import math
 import numba
 import numpy as np
 
-_JIT = dict(cache=True, fastmath=False, error_model="numpy")
+_JIT = dict(cache=True, nogil=True, fastmath=False, error_model="numpy")
 
 
 @numba.njit(**_JIT)

@@ -22,8 +22,11 @@ fixed-function result, and Gouraud then clamps at the vertices exactly as GL doe
 
 from __future__ import annotations
 
+import copy
 import math
+import threading
 import time
+from concurrent.futures import ThreadPoolExecutor
 from contextlib import contextmanager
 from dataclasses import dataclass, field, replace
 
@@ -230,6 +233,27 @@ class _Frame:
             self.lit_hits = [0] * len(self.lights)
             self.shadow_tested = [0] * len(self.lights)
             self.hits = 0
+            self.ray_threads = None  # threads per ray batch (None: the tracer's)
+            self.cache_lock = threading.Lock()
+
+    def for_band(self) -> "_Frame":
+        """A view of this frame for one band run on a worker thread: own timer and counters,
+        one ray-casting thread per batch (the bands themselves run in parallel)."""
+        band = copy.copy(self)
+        band.timer = _Timer()
+        band.lit_hits = [0] * len(self.lights)
+        band.shadow_tested = [0] * len(self.lights)
+        band.hits = 0
+        band.ray_threads = 1
+        return band
+
+    def merge(self, band: "_Frame") -> None:
+        """Add a band's counters and stage seconds (thread-seconds) into this frame."""
+        for stage, seconds in band.timer.seconds.items():
+            self.timer.seconds[stage] = self.timer.seconds.get(stage, 0.0) + seconds
+        self.lit_hits = [a + b for a, b in zip(self.lit_hits, band.lit_hits)]
+        self.shadow_tested = [a + b for a, b in zip(self.shadow_tested, band.shadow_tested)]
+        self.hits += band.hits
 
     def _gl_material(self, material):
         gl = material.to_gl()
@@ -287,6 +311,11 @@ def _lighting(frame, obj, side, points, normals, wo):
 
 def _cached_lighting(frame, obj, side, kind, needed):
     """Per-vertex (Gouraud) or per-face (flat) lighting, computed once per frame for what is seen."""
+    with frame.cache_lock:
+        return _cached_lighting_locked(frame, obj, side, kind, needed)
+
+
+def _cached_lighting_locked(frame, obj, side, kind, needed):
     key = (kind, side)
     count = obj.vertices.shape[0] if kind == "vertex" else obj.faces.shape[0]
     if key not in obj.cache:
@@ -333,7 +362,8 @@ def _shadow_visibility(frame, points, ng, error, light):
         kernels.shadow_rays(np.ascontiguousarray(points), np.ascontiguousarray(ng), np.ascontiguousarray(error),
                             position, float(np.max(np.abs(position))), OFFSET_GAMMA, origins, directions, tfar)
     if not frame.plan.transparent_objects:
-        return np.where(frame.tracer.occluded(origins, directions, tfar=tfar, kind="shadow"), 0.0, 1.0)
+        return np.where(frame.tracer.occluded(origins, directions, tfar=tfar, kind="shadow",
+                                              threads=frame.ray_threads), 0.0, 1.0)
     return _transmitted_visibility(frame, origins, directions, tfar)
 
 
@@ -347,7 +377,8 @@ def _transmitted_visibility(frame, origins, directions, tfar):
     for _ in range(frame.scene.render.max_depth + 1):
         if alive.size == 0:
             break
-        hits = frame.tracer.intersect(o[alive], directions[alive], tfar=remaining[alive], kind="shadow")
+        hits = frame.tracer.intersect(o[alive], directions[alive], tfar=remaining[alive], kind="shadow",
+                                      threads=frame.ray_threads)
         idx = np.flatnonzero(hits.hit)
         t_obj = _hit_transparency(frame, hits, directions[alive], idx)
         vis[alive[idx]] *= 1.0 - t_obj
@@ -513,24 +544,42 @@ def render(scene, *, threads=None, backend=None, geometry=None, record_rays=None
     depth = np.full((cam.height, cam.width), np.inf, dtype=np.float32)
     object_id = np.full((cam.height, cam.width), -1, dtype=np.int32)
     band = options.band_rows or (1 << 18) // (cam.width * cam.spp)
+    workers = frame.tracer.threads
+    if workers > 1 and not options.band_rows:  # at least two bands per worker
+        band = min(band, -(-cam.height // (2 * workers)))
     band = max(4, band - band % 4)  # whole 4x4 packet tiles
-    for row in range(0, cam.height, band):
-        rows = slice(row, min(row + band, cam.height))
-        with frame.timer("camera"):
+    bands = [slice(row, min(row + band, cam.height)) for row in range(0, cam.height, band)]
+
+    def run(rows, ctx):
+        with ctx.timer("camera"):
             eye, dirs = camera_rays(cam, rows, seed=options.seed)
             samples, nrows, width = dirs.shape[:3]
             flat_dirs = dirs.reshape(-1, 3)
-        with frame.timer("primary"):
-            hits = frame.tracer.intersect(eye, flat_dirs, kind="primary", tile_width=width)
-        colour = _radiance(frame, flat_dirs, hits, 0)
+        with ctx.timer("primary"):
+            hits = ctx.tracer.intersect(eye, flat_dirs, kind="primary", tile_width=width, threads=ctx.ray_threads)
+        colour = _radiance(ctx, flat_dirs, hits, 0)
         image[rows] = colour.reshape(samples, nrows, width, 3).mean(axis=0)
         depth[rows] = hits.t.reshape(samples, nrows, width)[0]
         object_id[rows] = hits.geom.reshape(samples, nrows, width)[0]
+        return ctx
+
+    if workers == 1 or len(bands) == 1:
+        for rows in bands:
+            run(rows, frame)
+    else:  # bands in parallel; numpy and the kernels release the GIL, Embree runs per band
+
+        def work(rows):
+            numba.set_num_threads(1)  # thread-local: one kernel thread per band
+            return run(rows, frame.for_band())
+
+        with ThreadPoolExecutor(workers) as pool:
+            for ctx in pool.map(work, bands):
+                frame.merge(ctx)
     frame.tracer.recording = None
     if owned and not keep_tracer:
         geometry.close()
-    seconds = dict(frame.timer.seconds)
-    seconds["total"] = time.perf_counter() - start
+    seconds = dict(frame.timer.seconds)  # stage sums over worker threads (thread-seconds)
+    seconds["total"] = time.perf_counter() - start  # wall clock
     rays = {"primary": 0, "shadow": 0, "transmission": 0, "refraction": 0, "reflection": 0}
     rays.update(frame.tracer.rays)
     stats = {

@@ -28,6 +28,7 @@ secondary ray starts at ``p + ε_p · ng`` on the side it leaves from; shadow ra
 from __future__ import annotations
 
 import os
+import threading
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 
@@ -149,6 +150,7 @@ class Tracer:
         #: When a list: every batch cast is appended as (query, origins, directions, tfar, tile_width,
         #: kind), float32 as given to the backend, so a benchmark can re-cast the very same rays.
         self.recording = recording
+        self._lock = threading.Lock()
         vertices, faces, self.face_offset = [], [], [0]
         vertex_offset = 0
         for v, f in meshes:
@@ -197,13 +199,13 @@ class Tracer:
                     np.zeros((1, 3), np.float32), np.ones((1, 3), np.float32), query="OCCLUDED"
                 )
 
-    def _chunks(self, n: int):
-        parts = min(self.threads, max(1, n // 4096))
+    def _chunks(self, n: int, threads=None):
+        parts = min(threads or self.threads, max(1, n // 4096))
         bounds = np.linspace(0, n, parts + 1).astype(np.int64)
         return list(zip(bounds[:-1], bounds[1:]))
 
-    def _run_embreex(self, origins, directions, tfar, occluded):
-        chunks = self._chunks(origins.shape[0])
+    def _run_embreex(self, origins, directions, tfar, occluded, threads=None):
+        chunks = self._chunks(origins.shape[0], threads)
 
         def work(span):
             lo, hi = span
@@ -248,9 +250,11 @@ class Tracer:
         return origins, directions, tfar
 
     def _count(self, kind: str, n: int) -> None:
-        self.rays[kind] = self.rays.get(kind, 0) + int(n)
+        with self._lock:  # bands of one frame may cast from several threads
+            self.rays[kind] = self.rays.get(kind, 0) + int(n)
 
-    def intersect(self, origins, directions, *, tfar=None, kind: str = "primary", tile_width=None) -> Hits:
+    def intersect(self, origins, directions, *, tfar=None, kind: str = "primary", tile_width=None,
+                  threads: int | None = None) -> Hits:
         """Closest hits of rays ``origins + t · directions``, ``0 <= t <= tfar``.
 
         Parameters
@@ -260,6 +264,7 @@ class Tracer:
         tfar : (n,) float, optional — upper bound on ``t`` (default inf).
         kind : str — counter the rays are added to.
         tile_width : int, optional — rays form a row-major image of this width (packets: 4x4 tiles).
+        threads : int, optional — threads for this batch (default: the tracer's).
 
         Returns
         -------
@@ -274,13 +279,13 @@ class Tracer:
             return self._empty_hits(n)
         if self._packets is not None:
             t, prim, geom, u, v, _ = self._packets.intersect(
-                o32, d32, tf32, tile_width=tile_width, threads=self.threads, coherent=kind in COHERENT_KINDS
+                o32, d32, tf32, tile_width=tile_width, threads=threads or self.threads, coherent=kind in COHERENT_KINDS
             )
         else:
-            t, prim, geom, u, v = self._run_embreex(o32, d32, tf32, occluded=False)
+            t, prim, geom, u, v = self._run_embreex(o32, d32, tf32, occluded=False, threads=threads)
         return self._refine(t, prim, geom, u, v)
 
-    def occluded(self, origins, directions, *, tfar=None, kind: str = "shadow") -> np.ndarray:
+    def occluded(self, origins, directions, *, tfar=None, kind: str = "shadow", threads: int | None = None) -> np.ndarray:
         """True where something lies on the segment ``origins + t · directions``, ``0 <= t <= tfar``."""
         o32, d32, tf32 = self._as_rays(origins, directions, tfar)
         n = d32.shape[0]
@@ -290,8 +295,9 @@ class Tracer:
         if n == 0 or self.faces.shape[0] == 0:
             return np.zeros(n, dtype=bool)
         if self._packets is not None:
-            return self._packets.occluded(o32, d32, tf32, threads=self.threads, coherent=kind in COHERENT_KINDS)
-        return self._run_embreex(o32, d32, tf32, occluded=True)
+            return self._packets.occluded(o32, d32, tf32, threads=threads or self.threads,
+                                          coherent=kind in COHERENT_KINDS)
+        return self._run_embreex(o32, d32, tf32, occluded=True, threads=threads)
 
     def cast_only(self, batches) -> float:
         """Seconds the backend alone takes to cast recorded ``batches`` (no refinement, no counting)."""

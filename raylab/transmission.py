@@ -52,7 +52,7 @@ def _continue(frame, origins_p, ng, error, directions, kind, depth, channel):
     from raylab.render import _radiance
 
     origins = offset_origins(origins_p, ng, directions, error)
-    hits = frame.tracer.intersect(origins, directions, kind=kind)
+    hits = frame.tracer.intersect(origins, directions, kind=kind, threads=frame.ray_threads)
     return _radiance(frame, directions, hits, depth + 1, channel=channel)
 
 

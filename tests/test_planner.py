@@ -117,7 +117,7 @@ def test_explain_names_each_decision():
 def test_stage_seconds_are_exclusive_and_add_up_to_the_total():
     doc = _doc([{"position": [1.0, 3.0, 2.0, 1.0]}])
     doc["objects"][0]["material"] = dict(MATTE, transparency=0.5, ior=1.5)
-    doc["render"] = {"transmission": "snell"}
+    doc["render"] = {"transmission": "snell", "threads": 1}
     _, result = _run(doc)
     seconds = dict(result.stats["seconds"])
     total = seconds.pop("total")
@@ -125,6 +125,15 @@ def test_stage_seconds_are_exclusive_and_add_up_to_the_total():
     assert all(v >= 0 for v in seconds.values())
     assert sum(seconds.values()) <= total
     assert sum(seconds.values()) >= 0.8 * total  # the stages cover the frame
+    # with bands on two threads the stages are thread-seconds: at most 2x the wall clock
+    doc["render"] = {"transmission": "snell", "threads": 2, "band_rows": 8}
+    _, parallel = _run(doc)
+    seconds = dict(parallel.stats["seconds"])
+    total = seconds.pop("total")
+    assert sum(seconds.values()) <= 2 * total
+    np.testing.assert_array_equal(parallel.image, result.image)
+    assert parallel.stats["rays"] == result.stats["rays"]
+    assert parallel.stats["lights"] == result.stats["lights"]
 
 
 def test_prepared_geometry_renders_the_same_image_and_counts():
@@ -149,3 +158,19 @@ def test_prepared_geometry_renders_the_same_image_and_counts():
     for result in again:
         np.testing.assert_array_equal(result.image, fresh.image)
         assert result.stats["rays"] == fresh.stats["rays"]
+
+
+@pytest.mark.parametrize("shading", ["flat", "gouraud", "phong", "exact"])
+def test_parallel_bands_give_the_serial_image(shading):
+    """Bands on two threads share the per-frame vertex/face caches and the counters: same bytes."""
+    images, stats = [], []
+    for threads in (1, 2):
+        doc = _doc([{"position": [1.0, 3.0, 2.0, 1.0]}, {"position": [-2.0, 2.0, 1.0, 1.0], "spot_cutoff_deg": 40.0,
+                                                       "spot_direction": [0.5, -0.6, -0.2]}],
+                   threads=threads, band_rows=4)
+        doc["objects"][0]["shading"] = shading
+        _, result = _run(doc)
+        images.append(result.image)
+        stats.append((result.stats["rays"], result.stats["lights"], result.stats["hits"]))
+    np.testing.assert_array_equal(images[0], images[1])
+    assert stats[0] == stats[1]

@@ -79,7 +79,7 @@ _NPRM = 23
 #: 0.1 - 1.7 ms on two, the second core being busy with other work).
 _PARALLEL_FROM = 16384
 
-_JIT = dict(cache=True, fastmath=False, error_model="numpy")
+_JIT = dict(cache=True, nogil=True, fastmath=False, error_model="numpy")
 
 
 @numba.njit(**_JIT)
