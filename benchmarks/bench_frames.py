@@ -3,6 +3,9 @@ the ratio of the frame time to the time the active backend alone takes to cast t
 
 Run: ``python benchmarks/bench_frames.py [--quick]`` — prints a table, writes
 ``results/bench_frames.json``. ``--quick`` renders only the 512x512 scenes.
+``python benchmarks/bench_frames.py --write-baseline`` regenerates ``benchmarks/baseline.json``,
+the frame-to-ray-time ratio of a 128x128 frame that ``tests/test_perf_regression.py`` guards
+(regenerate it on purpose, after a change that is meant to move it, and review the diff).
 
 Scenes: (a) ``benchmarks/scenes/direct.toml`` (20k-triangle sphere on a plane, point + spot light,
 shadows, Phong shading, OpenGL equation, 1 spp) at 512x512 and 1024x1024; (b)
@@ -41,6 +44,33 @@ def median(fn, repeats=5):
         fn()
         times.append(time.perf_counter() - start)
     return statistics.median(times)
+
+
+def interleaved(a, b, repeats=9):
+    """Medians of a and b timed alternately (ABAB...), so drifting machine load hits both alike."""
+    a(), b()
+    ta, tb = [], []
+    for _ in range(repeats):
+        for fn, times in ((a, ta), (b, tb)):
+            start = time.perf_counter()
+            fn()
+            times.append(time.perf_counter() - start)
+    return statistics.median(ta), statistics.median(tb)
+
+
+def peak_memory_4k():
+    """Peak RSS (MiB) of a fresh process rendering scene (a) at 3840x2160, and its seconds."""
+    import subprocess
+
+    code = (
+        "import resource, sys, time; from dataclasses import replace; sys.path.insert(0, %r)\n"
+        "from raylab.config import load_scene; from raylab.render import render\n"
+        "s = load_scene(%r); s = replace(s, camera=replace(s.camera, width=3840, height=2160))\n"
+        "t = time.perf_counter(); render(s); t = time.perf_counter() - t\n"
+        "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, t)\n"
+    ) % (str(ROOT), str(ROOT / "benchmarks/scenes/direct.toml"))
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
+    return {"peak_rss_mib": float(out[0]), "seconds": float(out[1])}
 
 
 def measure(name, scene, repeats=5):
@@ -105,8 +135,36 @@ def measure_scaling(base):
     return out
 
 
+BASELINE = ROOT / "benchmarks" / "baseline.json"
+
+
+def tiny_ratio(repeats=5):
+    """Frame time / backend ray time of scene (a) at 128x128 (the regression guard's figure)."""
+    from dataclasses import replace
+
+    scene = load_scene(ROOT / "benchmarks/scenes/direct.toml")
+    scene = replace(scene, camera=replace(scene.camera, width=128, height=128))
+    from raylab.render import SceneGeometry
+
+    geometry = SceneGeometry(scene)
+    batches = []
+    render(scene, geometry=geometry, record_rays=batches)
+    frame_s, rays_s = interleaved(lambda: render(scene, geometry=geometry),
+                                  lambda: geometry.tracer.cast_only(batches), repeats)
+    geometry.close()
+    return frame_s / rays_s
+
+
 def main(argv=None) -> int:
-    quick = "--quick" in (argv or sys.argv[1:])
+    argv = sys.argv[1:] if argv is None else argv
+    if "--write-baseline" in argv:
+        ratios = sorted(tiny_ratio() for _ in range(5))
+        BASELINE.write_text(json.dumps({"tiny_frame_to_ray_ratio": ratios[2], "runs": ratios,
+                                        "machine": {"cores": os.cpu_count(), "arch": platform.machine()}},
+                                       indent=2) + "\n")
+        print(f"wrote {BASELINE}: ratio {ratios[2]:.2f} (runs {', '.join(f'{r:.2f}' for r in ratios)})")
+        return 0
+    quick = "--quick" in argv
     direct = load_scene(ROOT / "benchmarks/scenes/direct.toml")
     glass = load_scene(ROOT / "benchmarks/scenes/glass.toml")
     gallery = load_scene(ROOT / "configs/teapot_gallery.toml")
@@ -120,8 +178,8 @@ def main(argv=None) -> int:
         runs += [("a direct", sized(direct, 1024, 1024)), ("c teapots", gallery)]
     rows = [measure(name, scene) for name, scene in runs]
     featured = sized(direct, 512, 512).with_render(transmission="snell", max_depth=16)
-    plain_s = median(lambda: render(sized(direct, 512, 512)))
-    featured_s = median(lambda: render(featured))
+    plain_scene = sized(direct, 512, 512)
+    plain_s, featured_s = interleaved(lambda: render(plain_scene), lambda: render(featured))
     overhead = {"plain_s": plain_s, "with_transparency_features_s": featured_s, "ratio": featured_s / plain_s}
     print(f"machine: {platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}")
     print(f"{'scene':10s} {'size':>9s} {'backend':>8s} {'frame s':>8s} {'rays s':>7s} {'ratio':>6s} "
@@ -133,6 +191,10 @@ def main(argv=None) -> int:
     print(f"opaque scene (a) 512x512 with transparency features on / off: {overhead['ratio']:.3f}x "
           f"({featured_s:.4f} s / {plain_s:.4f} s)")
     scaling = {} if quick else measure_scaling(sized(direct, 512, 512))
+    memory = {} if quick else peak_memory_4k()
+    if memory:
+        print(f"scene (a) at 3840x2160 in a fresh process: peak RSS {memory['peak_rss_mib']:.0f} MiB, "
+              f"{memory['seconds']:.2f} s")
     for name, table in scaling.items():
         print(f"scaling {name}: " + ", ".join(f"{k}: {v:.4f} s" for k, v in table["seconds"].items())
               + (f"  -> exponent {table['exponent']:.2f}" if "exponent" in table else "")
@@ -141,7 +203,7 @@ def main(argv=None) -> int:
     out.parent.mkdir(exist_ok=True)
     out.write_text(json.dumps({"machine": {"cores": os.cpu_count(), "arch": platform.machine()},
                                "frames": rows, "transparency_features_overhead": overhead,
-                               "scaling": scaling}, indent=2))
+                               "scaling": scaling, "memory_4k": memory}, indent=2))
     return 0
 
 

@@ -68,7 +68,7 @@ class RenderOptions:
     fresnel: str = "exact"
     precision: str = "float32"
     seed: int = 0
-    band_rows: int = 0  # 0: about 2^18 rays per band
+    band_rows: int = 0  # 0: about 2^17 rays per band
     kernels: str = "compiled"  # "numpy": the model functions themselves (slower, same image)
 
 

@@ -543,7 +543,7 @@ def render(scene, *, threads=None, backend=None, geometry=None, record_rays=None
     image = np.zeros((cam.height, cam.width, 3), dtype=np.float32)
     depth = np.full((cam.height, cam.width), np.inf, dtype=np.float32)
     object_id = np.full((cam.height, cam.width), -1, dtype=np.int32)
-    band = options.band_rows or (1 << 18) // (cam.width * cam.spp)
+    band = options.band_rows or (1 << 17) // (cam.width * cam.spp)
     workers = frame.tracer.threads
     if workers > 1 and not options.band_rows:  # at least two bands per worker
         band = min(band, -(-cam.height // (2 * workers)))
