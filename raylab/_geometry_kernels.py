@@ -110,3 +110,25 @@ def shadow_rays(points, ng, error, light, light_short, gamma, origins, direction
         distance = math.sqrt(dd)
         short = gamma * (light_short + mag)
         tfar[i] = 1.0 - short / distance if distance > short else 0.0
+
+
+@numba.njit(parallel=True, **_JIT)
+def camera_directions(row_index, offsets, width, height, aspect_tan, tan_half, right, up, forward, out):
+    """out[s, r, c] = normalize(x right + y up + forward), the formula of ``camera_rays``:
+    x = (2 (c + ox) / W − 1) · a · tan(fov/2), y = (1 − 2 (row + oy) / H) · tan(fov/2)."""
+    samples, rows, cols = out.shape[0], out.shape[1], out.shape[2]
+    for r in numba.prange(rows):
+        row = row_index[r]
+        for s in range(samples):
+            for c in range(cols):
+                ox = offsets[s, r % offsets.shape[1], c % offsets.shape[2], 0]
+                oy = offsets[s, r % offsets.shape[1], c % offsets.shape[2], 1]
+                x = (2.0 * (c + ox) / width - 1.0) * aspect_tan
+                y = (1.0 - 2.0 * (row + oy) / height) * tan_half
+                dx = x * right[0] + y * up[0] + forward[0]
+                dy = x * right[1] + y * up[1] + forward[1]
+                dz = x * right[2] + y * up[2] + forward[2]
+                length = math.sqrt(dx * dx + dy * dy + dz * dz)
+                out[s, r, c, 0] = dx / length
+                out[s, r, c, 1] = dy / length
+                out[s, r, c, 2] = dz / length

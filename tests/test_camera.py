@@ -62,3 +62,13 @@ def test_row_slices_match_the_full_frame_at_one_sample():
     _, full = camera_rays(cam)
     _, part = camera_rays(cam, slice(4, 8))
     np.testing.assert_array_equal(full[:, 4:8], part)
+
+
+@pytest.mark.parametrize("spp", [1, 4])
+def test_compiled_camera_rays_equal_the_numpy_formula(spp):
+    cam = Camera(position=(1.0, 2.0, 3.0), look_at=(0.0, 0.5, -1.0), up=(0.1, 1, 0), fov_deg=52.0,
+                 width=37, height=23, spp=spp)
+    for rows in (None, slice(4, 9)):
+        _, fast = camera_rays(cam, rows, seed=5)
+        _, slow = camera_rays(cam, rows, seed=5, compiled=False)
+        np.testing.assert_allclose(fast, slow, rtol=0, atol=4e-16)

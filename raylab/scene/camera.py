@@ -53,7 +53,7 @@ class Camera:
         return math.isqrt(self.spp)
 
 
-def camera_rays(camera: Camera, rows: slice | None = None, *, seed: int = 0):
+def camera_rays(camera: Camera, rows: slice | None = None, *, seed: int = 0, compiled: bool = True):
     """Primary rays for the pixel rows ``rows`` of ``camera``.
 
     Parameters
@@ -63,6 +63,9 @@ def camera_rays(camera: Camera, rows: slice | None = None, *, seed: int = 0):
         Pixel rows to generate (default all).
     seed : int
         Seed of the sub-pixel jitter when ``spp > 1`` (rows of the same frame get disjoint streams).
+    compiled : bool
+        Evaluate the formula below with its numba twin (``raylab._geometry_kernels``), or with
+        numpy (the statement the tests compare it with).
 
     Returns
     -------
@@ -93,6 +96,14 @@ def camera_rays(camera: Camera, rows: slice | None = None, *, seed: int = 0):
         base = np.stack([sx.ravel(), sy.ravel()], axis=-1)[:, None, None, :]
         jitter = rng.random((k * k, row_index.size, camera.width, 2)) / k
         offsets = base + jitter
+    if compiled:
+        from raylab._geometry_kernels import camera_directions
+
+        out = np.empty((k * k, row_index.size, camera.width, 3))
+        camera_directions(row_index.astype(np.float64), np.ascontiguousarray(offsets, dtype=np.float64),
+                          float(camera.width), float(camera.height), aspect * tan_half, tan_half,
+                          right, true_up, forward, out)
+        return np.asarray(camera.position, dtype=np.float64), out
     cols = np.arange(camera.width, dtype=np.float64)[None, None, :]
     px = (2.0 * (cols + offsets[..., 0]) / camera.width - 1.0) * aspect * tan_half
     py = (1.0 - 2.0 * (row_index[None, :, None] + offsets[..., 1]) / camera.height) * tan_half
