@@ -220,8 +220,9 @@ class Tracer:
             with ThreadPoolExecutor(len(chunks)) as pool:
                 parts = list(pool.map(work, chunks))
         if occluded:
-            return np.concatenate(parts) == 0
-        out = {k: np.concatenate([p[k] for p in parts]) for k in ("u", "v", "tfar", "primID", "geomID")}
+            return (parts[0] if len(parts) == 1 else np.concatenate(parts)) == 0
+        keys = ("u", "v", "tfar", "primID", "geomID")
+        out = parts[0] if len(parts) == 1 else {k: np.concatenate([p[k] for p in parts]) for k in keys}
         return out["tfar"], out["primID"], out["geomID"], out["u"], out["v"]
 
     # -- queries --------------------------------------------------------------------------
