@@ -55,7 +55,10 @@ def main() -> int:
             for threads in (1, 2):
                 tracer = Tracer([(mesh.vertices, mesh.faces)], threads=threads, backend=backend)
 
+                import numba
+
                 def frame():
+                    numba.set_num_threads(threads)  # raylab's kernels use the same thread count
                     e, d = camera_rays(camera)
                     tracer.intersect(e, d.reshape(-1, 3), tile_width=camera.width)
 

@@ -132,3 +132,54 @@ def camera_directions(row_index, offsets, width, height, aspect_tan, tan_half, r
                 out[s, r, c, 0] = dx / length
                 out[s, r, c, 1] = dy / length
                 out[s, r, c, 2] = dz / length
+
+
+@numba.njit(parallel=True, **_JIT)
+def refine_parallel(t, prim, geom, u, v, face_offset, faces, vertices, face_normals, face_extent, gamma,
+                    t_out, position, ng, uu, vv, face_out, error):
+    """``refine`` over row blocks on numba's threads (for large batches)."""
+    n = t.shape[0]
+    blocks = 64
+    step = (n + blocks - 1) // blocks
+    for b in numba.prange(blocks):
+        lo = b * step
+        hi = min(n, lo + step)
+        if lo < hi:
+            refine(t[lo:hi], prim[lo:hi], geom[lo:hi], u[lo:hi], v[lo:hi], face_offset, faces, vertices,
+                   face_normals, face_extent, gamma, t_out[lo:hi], position[lo:hi], ng[lo:hi], uu[lo:hi],
+                   vv[lo:hi], face_out[lo:hi], error[lo:hi])
+
+
+@numba.njit(parallel=True, **_JIT)
+def pack_rays(origins, origin_step, directions, tfar, tfar_given, o32, d32, t32):
+    """float32 rays for Embree; a degenerate ray (non-finite or zero direction, non-finite origin,
+    tfar <= 0 or NaN) becomes origin 0, direction +z, tfar 0: it reaches nothing.
+    ``origin_step`` is 0 when every ray shares ``origins[0]``."""
+    n = directions.shape[0]
+    for i in numba.prange(n):
+        j = i * origin_step
+        ox = np.float32(origins[j, 0])
+        oy = np.float32(origins[j, 1])
+        oz = np.float32(origins[j, 2])
+        dx = np.float32(directions[i, 0])
+        dy = np.float32(directions[i, 1])
+        dz = np.float32(directions[i, 2])
+        tf = np.float32(tfar[i]) if tfar_given else np.float32(np.inf)
+        ok = (math.isfinite(ox) and math.isfinite(oy) and math.isfinite(oz) and math.isfinite(dx)
+              and math.isfinite(dy) and math.isfinite(dz) and (dx != 0 or dy != 0 or dz != 0) and tf > 0)
+        if ok:
+            o32[i, 0] = ox
+            o32[i, 1] = oy
+            o32[i, 2] = oz
+            d32[i, 0] = dx
+            d32[i, 1] = dy
+            d32[i, 2] = dz
+            t32[i] = tf
+        else:
+            o32[i, 0] = 0
+            o32[i, 1] = 0
+            o32[i, 2] = 0
+            d32[i, 0] = 0
+            d32[i, 1] = 0
+            d32[i, 2] = 1
+            t32[i] = 0

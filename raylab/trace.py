@@ -53,6 +53,9 @@ BACKENDS = ("auto", "packets", "embreex")
 #: (benchmarks/bench_packets.py: 4.5 vs 2.1 Mrays/s on scattered shadow rays, 1 thread).
 COHERENT_KINDS = frozenset({"primary", "shadow", "transmission"})
 
+#: Batches at least this large are refined on numba's threads (below, the launch costs more).
+PARALLEL_REFINE_FROM = 1 << 16
+
 #: Relative error bound factor of a hit position (in units of the float32 epsilon 2⁻²⁴).
 OFFSET_GAMMA = 16.0 * 2.0**-24
 
@@ -230,25 +233,27 @@ class Tracer:
     def _as_rays(origins, directions, tfar):
         """float32 C-contiguous rays; degenerate rays (zero or non-finite direction, non-finite
         origin, ``tfar <= 0`` or NaN) get ``tfar = 0`` and a harmless direction, so they reach no
-        surface (Embree never sees a NaN) and report a miss / no occlusion."""
-        directions = np.ascontiguousarray(directions, dtype=np.float32).reshape(-1, 3)
+        surface (Embree never sees a NaN) and report a miss / no occlusion. One compiled pass
+        (``_geometry_kernels.pack_rays``)."""
+        from raylab._geometry_kernels import pack_rays
+
+        directions = np.asarray(directions)
+        directions = directions.reshape(-1, 3)
+        if directions.dtype not in (np.float32, np.float64):
+            directions = directions.astype(np.float64)
         n = directions.shape[0]
-        origins = np.ascontiguousarray(np.broadcast_to(origins, (n, 3)), dtype=np.float32)
-        if tfar is None:
-            tfar = np.full(n, np.inf, np.float32)
-        else:
-            tfar = np.array(np.broadcast_to(tfar, (n,)), dtype=np.float32)
-        with np.errstate(invalid="ignore", over="ignore"):
-            d_size = max_abs(directions)  # NaN propagates through np.maximum
-            o_size = max_abs(origins)
-            bad = ~(np.isfinite(d_size) & (d_size > 0) & np.isfinite(o_size) & (tfar > 0))
-        if bad.any():
-            directions = directions.copy()
-            origins = origins.copy()
-            directions[bad] = (0.0, 0.0, 1.0)
-            origins[bad] = 0.0
-            tfar[bad] = 0.0
-        return origins, directions, tfar
+        origins = np.asarray(origins, dtype=directions.dtype)
+        shared = origins.ndim == 1 or origins.shape[0] == 1
+        origins = np.ascontiguousarray(origins.reshape(-1, 3) if not shared else origins.reshape(1, 3))
+        if not shared and origins.shape[0] != n:
+            raise ValueError(f"{origins.shape[0]} origins for {n} directions")
+        given = tfar is not None
+        tfar_in = np.ascontiguousarray(np.broadcast_to(tfar, (n,)) if given else np.zeros(1), dtype=np.float64)
+        o32 = np.empty((n, 3), np.float32)
+        d32 = np.empty((n, 3), np.float32)
+        t32 = np.empty(n, np.float32)
+        pack_rays(origins, 0 if shared else 1, np.ascontiguousarray(directions), tfar_in, given, o32, d32, t32)
+        return o32, d32, t32
 
     def _count(self, kind: str, n: int) -> None:
         with self._lock:  # bands of one frame may cast from several threads
@@ -333,7 +338,7 @@ class Tracer:
         )
 
     def _refine(self, t, prim, geom, u, v) -> Hits:
-        from raylab._geometry_kernels import refine
+        from raylab._geometry_kernels import refine, refine_parallel
 
         n = t.shape[0]
         hits = Hits(
@@ -348,7 +353,7 @@ class Tracer:
             face=np.empty(n, np.int64),
             error=np.empty(n),
         )
-        refine(
+        (refine_parallel if n >= PARALLEL_REFINE_FROM else refine)(
             t, hits.prim, hits.geom, u, v, self.face_offset, self.faces, self.vertices,
             self.face_normals, self.face_extent, OFFSET_GAMMA,
             hits.t, hits.position, hits.ng, hits.u, hits.v, hits.face, hits.error,
