@@ -151,9 +151,10 @@ def refine_parallel(t, prim, geom, u, v, face_offset, faces, vertices, face_norm
 
 
 @numba.njit(parallel=True, **_JIT)
-def pack_rays(origins, origin_step, directions, tfar, tfar_given, o32, d32, t32):
+def pack_rays(origins, origin_step, directions, tfar, tfar_given, null_origin, o32, d32, t32):
     """float32 rays for Embree; a degenerate ray (non-finite or zero direction, non-finite origin,
-    tfar <= 0 or NaN) becomes origin 0, direction +z, tfar 0: it reaches nothing.
+    tfar <= 0 or NaN) becomes a null ray from ``null_origin`` (outside the scene), direction +z,
+    tfar 0: it reaches nothing.
     ``origin_step`` is 0 when every ray shares ``origins[0]``."""
     n = directions.shape[0]
     for i in numba.prange(n):
@@ -176,9 +177,9 @@ def pack_rays(origins, origin_step, directions, tfar, tfar_given, o32, d32, t32)
             d32[i, 2] = dz
             t32[i] = tf
         else:
-            o32[i, 0] = 0
-            o32[i, 1] = 0
-            o32[i, 2] = 0
+            o32[i, 0] = null_origin[0]
+            o32[i, 1] = null_origin[1]
+            o32[i, 2] = null_origin[2]
             d32[i, 0] = 0
             d32[i, 1] = 0
             d32[i, 2] = 1

@@ -171,6 +171,10 @@ class Tracer:
         length = np.linalg.norm(normal, axis=-1)
         with np.errstate(invalid="ignore", divide="ignore"):
             self.face_normals = np.where(length[:, None] > 0, normal / length[:, None], 0.0)
+        high = self.vertices.max(axis=0) if len(self.vertices) else np.zeros(3)
+        low = self.vertices.min(axis=0) if len(self.vertices) else np.zeros(3)
+        # where null rays start: outside the bounds, so that a zero-length ray touches nothing
+        self._null_origin = (high + np.maximum(1.0, high - low)).astype(np.float32)
         self.face_extent = (
             np.max(np.abs(corners - corners.mean(axis=1, keepdims=True)), axis=(1, 2))
             if len(corners)
@@ -229,12 +233,11 @@ class Tracer:
         return out["tfar"], out["primID"], out["geomID"], out["u"], out["v"]
 
     # -- queries --------------------------------------------------------------------------
-    @staticmethod
-    def _as_rays(origins, directions, tfar):
+    def _as_rays(self, origins, directions, tfar):
         """float32 C-contiguous rays; degenerate rays (zero or non-finite direction, non-finite
-        origin, ``tfar <= 0`` or NaN) get ``tfar = 0`` and a harmless direction, so they reach no
-        surface (Embree never sees a NaN) and report a miss / no occlusion. One compiled pass
-        (``_geometry_kernels.pack_rays``)."""
+        origin, ``tfar <= 0`` or NaN) become a null ray: ``tfar = 0`` from a point outside the
+        scene's bounds, so they reach no surface (Embree never sees a NaN) and report a miss / no
+        occlusion. One compiled pass (``_geometry_kernels.pack_rays``)."""
         from raylab._geometry_kernels import pack_rays
 
         directions = np.asarray(directions)
@@ -252,7 +255,8 @@ class Tracer:
         o32 = np.empty((n, 3), np.float32)
         d32 = np.empty((n, 3), np.float32)
         t32 = np.empty(n, np.float32)
-        pack_rays(origins, 0 if shared else 1, np.ascontiguousarray(directions), tfar_in, given, o32, d32, t32)
+        pack_rays(origins, 0 if shared else 1, np.ascontiguousarray(directions), tfar_in, given,
+                  self._null_origin, o32, d32, t32)
         return o32, d32, t32
 
     def _count(self, kind: str, n: int) -> None:

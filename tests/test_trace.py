@@ -121,3 +121,37 @@ def test_error_bound_scales_with_magnitude():
     np.testing.assert_allclose(bound / p[:, 0], bound[0] / p[0, 0])
     # and it is above float32 rounding of the point (2^-24 relative) by a margin
     assert np.all(bound > 8 * 2.0**-24 * p[:, 0])
+
+
+def test_degenerate_rays_miss_and_never_reach_embree():
+    """NaN or zero directions, infinite origins and tfar <= 0 report a miss / no occlusion."""
+    v = np.array([[-1.0, -1.0, 0.0], [1.0, -1.0, 0.0], [0.0, 1.0, 0.0]])
+    for backend in BACKENDS:
+        tracer = Tracer([(v, np.array([[0, 1, 2]]))], threads=1, backend=backend)
+        o = np.array([[0.0, 0.0, 1.0]] * 6)
+        o[3] = [np.inf, 0.0, 1.0]
+        d = np.array([[0.0, 0.0, -1.0], [np.nan, 0.0, -1.0], [0.0, 0.0, 0.0], [0.0, 0.0, -1.0],
+                      [0.0, 0.0, -1.0], [0.0, 0.0, -1.0]])
+        tfar = np.array([np.inf, np.inf, np.inf, np.inf, 0.0, np.nan])
+        hits = tracer.intersect(o, d, tfar=tfar)
+        assert list(hits.hit) == [True, False, False, False, False, False]
+        assert list(tracer.occluded(o, d, tfar=tfar)) == [True, False, False, False, False, False]
+
+
+def test_parallel_refinement_equals_serial():
+    from raylab import _geometry_kernels as k
+
+    rng = np.random.default_rng(3)
+    vertices, faces = _random_mesh(rng, 200)
+    tracer = Tracer([(vertices, faces)], threads=1, backend="embreex")
+    n = 100_000
+    args = (rng.random(n).astype(np.float32), rng.integers(-1, 200, n).astype(np.int32), np.zeros(n, np.int32),
+            rng.random(n).astype(np.float32) * 0.5, rng.random(n).astype(np.float32) * 0.5)
+    outs = []
+    for kernel in (k.refine, k.refine_parallel):
+        out = (np.empty(n), np.empty((n, 3)), np.empty((n, 3)), np.empty(n), np.empty(n), np.empty(n, np.int64), np.empty(n))
+        kernel(*args, tracer.face_offset, tracer.faces, tracer.vertices, tracer.face_normals, tracer.face_extent,
+               1e-6, *out)
+        outs.append(out)
+    for a, b in zip(*outs):
+        np.testing.assert_array_equal(a, b)
