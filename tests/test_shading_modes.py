@@ -166,3 +166,32 @@ def test_gouraud_lighting_is_computed_once_per_seen_vertex():
     assert np.argmax(colours[:, 0]) == 2
     assert img[:, 0].max() == pytest.approx(colours[:, 0].max(), abs=0.02)
     assert img[:, 0].min() == pytest.approx(colours[:, 0].min(), abs=0.02)
+
+
+def test_exact_surface_points_land_on_the_primitive_along_the_ray():
+    """Hits on an inscribed icosphere move along their rays onto |p| = r (solved by hand with
+    the quadratic formula); a torus point moves onto the tube; a box keeps the mesh point."""
+    from raylab.scene.geometry import Box, Sphere, Torus, make_sphere
+    from raylab.shading.interpolation import exact_surface_points
+    from raylab.trace import Tracer
+
+    shape = make_sphere(radius=2.0, subdivisions=2)
+    tracer = Tracer([(shape.vertices, shape.faces)], threads=1, backend="embreex")
+    rng = np.random.default_rng(0)
+    o = np.array([0.3, -0.2, 6.0])
+    d = np.stack([rng.uniform(-0.25, 0.25, 500), rng.uniform(-0.25, 0.25, 500), -np.ones(500)], 1)
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    hits = tracer.intersect(o, d)
+    p = hits.position[hits.hit]
+    dd = d[hits.hit]
+    exact = exact_surface_points(Sphere(2.0), p, dd)
+    b = dd @ o
+    t = -b - np.sqrt(b * b - (o @ o - 4.0))
+    np.testing.assert_allclose(exact, o + t[:, None] * dd, atol=1e-9)
+    assert np.abs(np.linalg.norm(p, axis=1) - 2.0).max() > 1e-2  # the mesh really was off the sphere
+    torus = Torus(1.0, 0.25)
+    q = np.array([[1.2, 0.01, 0.0]])  # just inside the tube's outer wall, ray along +x
+    np.testing.assert_allclose(exact_surface_points(torus, q, np.array([[1.0, 0.0, 0.0]])),
+                               [[1.0 + np.sqrt(0.25**2 - 0.01**2), 0.01, 0.0]], atol=1e-12)
+    box_points = rng.normal(size=(10, 3))
+    np.testing.assert_array_equal(exact_surface_points(Box(), box_points, rng.normal(size=(10, 3))), box_points)

@@ -285,6 +285,11 @@ class Sphere:
         p, dtype = _as_points(points)
         return _normalize_rows(p, (0.0, 1.0, 0.0)).astype(dtype, copy=False)
 
+    def signed_distance(self, points):
+        """``|p| − r`` (negative inside), float64: the surface the ``exact`` mode refines onto."""
+        p = np.asarray(points, dtype=np.float64)
+        return np.sqrt(np.sum(p * p, axis=-1)) - self.radius
+
 
 @dataclass(frozen=True)
 class Plane:
@@ -379,6 +384,12 @@ class Cylinder:
         cap_normal[..., 1] = np.where(y >= 0.0, 1.0, -1.0)
         return np.where(cap[..., None], cap_normal, radial).astype(dtype, copy=False)
 
+    def signed_distance(self, points):
+        """``max(hypot(x, z) − r, |y| − h/2)`` (negative inside; exact off the rims), float64."""
+        p = np.asarray(points, dtype=np.float64)
+        rho = np.hypot(p[..., 0], p[..., 2])
+        return np.maximum(rho - self.radius, np.abs(p[..., 1]) - 0.5 * self.height)
+
 
 @dataclass(frozen=True)
 class Torus:
@@ -409,6 +420,12 @@ class Torus:
         centre_direction = _normalize_rows(radial, (1.0, 0.0, 0.0))
         offset = p - self.major_radius * centre_direction
         return _normalize_rows(offset, (0.0, 1.0, 0.0)).astype(dtype, copy=False)
+
+    def signed_distance(self, points):
+        """``hypot(hypot(x, z) − R, y) − r`` (negative inside the tube), float64."""
+        p = np.asarray(points, dtype=np.float64)
+        rho = np.hypot(p[..., 0], p[..., 2])
+        return np.hypot(rho - self.major_radius, p[..., 1]) - self.minor_radius
 
 
 # --------------------------------------------------------------------------------------

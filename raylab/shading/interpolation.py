@@ -14,7 +14,7 @@ import numpy as np
 
 from raylab.vectors import norm
 
-__all__ = ["exact_surface_points", "phong_normals", "signed_distance"]
+__all__ = ["exact_surface_points", "phong_normals"]
 
 
 def phong_normals(vertex_normals, tri, u, v, fallback):
@@ -50,32 +50,14 @@ def phong_normals(vertex_normals, tri, u, v, fallback):
     return out
 
 
-def signed_distance(analytic, points):
-    """Signed distance to the primitive (negative inside), or None when the mesh is the surface.
-
-    Sphere ``|p| − r``; torus ``hypot(hypot(x, z) − R, y) − r``; cylinder (side and caps)
-    ``max(hypot(x, z) − r, |y| − h/2)`` (exact off the rims). Planes and boxes are represented
-    exactly by their meshes.
-    """
-    name = type(analytic).__name__
-    p = np.asarray(points, dtype=np.float64)
-    if name == "Sphere":
-        return np.linalg.norm(p, axis=-1) - analytic.radius
-    if name == "Torus":
-        rho = np.hypot(p[..., 0], p[..., 2])
-        return np.hypot(rho - analytic.major_radius, p[..., 1]) - analytic.minor_radius
-    if name == "Cylinder":
-        rho = np.hypot(p[..., 0], p[..., 2])
-        return np.maximum(rho - analytic.radius, np.abs(p[..., 1]) - 0.5 * analytic.height)
-    return None
-
-
 def exact_surface_points(analytic, points, directions, *, iterations=6):
     """Move mesh hits along their rays onto the analytic primitive (object space).
 
     Parameters
     ----------
-    analytic : an analytic surface of ``raylab.scene.geometry`` (Sphere, Torus, Cylinder, ...).
+    analytic : an analytic surface of ``raylab.scene.geometry``; those with a
+        ``signed_distance`` method (sphere, torus, cylinder) are refined; planes and boxes are
+        represented exactly by their meshes and keep the mesh point.
     points : (n, 3) float — mesh hit points, object space.
     directions : (n, 3) float — ray directions, object space (any length).
     iterations : int — Newton steps ``t ← t − f(p + t d) / (∇f · d)``; the start is within the
@@ -87,7 +69,8 @@ def exact_surface_points(analytic, points, directions, *, iterations=6):
     ``|∇f·d|`` tiny, or a step leaving the neighbourhood of the mesh) the mesh point is kept.
     """
     p0 = np.asarray(points, dtype=np.float64)
-    if signed_distance(analytic, p0[:1]) is None or p0.shape[0] == 0:
+    signed_distance = getattr(analytic, "signed_distance", None)
+    if signed_distance is None or p0.shape[0] == 0:
         return p0.copy()
     d = np.asarray(directions, dtype=np.float64)
     d = d / np.linalg.norm(d, axis=1, keepdims=True)
@@ -95,13 +78,13 @@ def exact_surface_points(analytic, points, directions, *, iterations=6):
     scale = np.max(np.abs(p0), axis=1) + 1e-300
     for _ in range(iterations):
         p = p0 + t[:, None] * d
-        f = signed_distance(analytic, p)
+        f = signed_distance(p)
         slope = np.einsum("ij,ij->i", analytic.normal(p).astype(np.float64), d)
         ok = np.abs(slope) > 1e-3
         step = np.where(ok, f / np.where(ok, slope, 1.0), 0.0)
         t = t - step
     p = p0 + t[:, None] * d
-    f = np.abs(signed_distance(analytic, p))
+    f = np.abs(signed_distance(p))
     # Keep the mesh point where Newton did not converge or wandered away (more than |p| / 2).
     good = (f <= 1e-9 * scale) & (np.abs(t) <= 0.5 * scale)
     return np.where(good[:, None], p, p0)

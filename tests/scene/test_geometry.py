@@ -537,3 +537,23 @@ def test_no_material(tmp_path):
     ply = tmp_path / "box.ply"
     trimesh.Trimesh(make_box().vertices, make_box().faces, process=False).export(ply)
     assert load_mesh_file_with_material(ply)[1] is None
+
+
+def test_signed_distances_vanish_on_the_surfaces_and_are_negative_inside():
+    """Points built on each primitive by its parametric form have distance 0; the centre of the
+    sphere and cylinder and the core circle of the torus are inside by the radius (hand values)."""
+    from raylab.scene.geometry import Cylinder, Sphere, Torus
+
+    rng = np.random.default_rng(4)
+    theta, phi = rng.uniform(0, np.pi, 50), rng.uniform(0, 2 * np.pi, 50)
+    on_sphere = 1.5 * np.stack([np.sin(theta) * np.cos(phi), np.cos(theta), np.sin(theta) * np.sin(phi)], 1)
+    np.testing.assert_allclose(Sphere(1.5).signed_distance(on_sphere), 0.0, atol=1e-12)
+    assert Sphere(1.5).signed_distance([0.0, 0.0, 0.0]) == -1.5
+    u, v = rng.uniform(0, 2 * np.pi, 50), rng.uniform(0, 2 * np.pi, 50)
+    R, r = 1.0, 0.25
+    on_torus = np.stack([(R + r * np.cos(v)) * np.cos(u), r * np.sin(v), (R + r * np.cos(v)) * np.sin(u)], 1)
+    np.testing.assert_allclose(Torus(R, r).signed_distance(on_torus), 0.0, atol=1e-12)
+    assert Torus(R, r).signed_distance([1.0, 0.0, 0.0]) == pytest.approx(-0.25)
+    on_side = np.stack([0.5 * np.cos(u), rng.uniform(-0.4, 0.4, 50), 0.5 * np.sin(u)], 1)
+    np.testing.assert_allclose(Cylinder(0.5, 1.0).signed_distance(on_side), 0.0, atol=1e-12)
+    assert Cylinder(0.5, 1.0).signed_distance([0.0, 0.0, 0.0]) == -0.5
