@@ -187,7 +187,9 @@ def test_exact_surface_points_land_on_the_primitive_along_the_ray():
     exact = exact_surface_points(Sphere(2.0), p, dd)
     b = dd @ o
     t = -b - np.sqrt(b * b - (o @ o - 4.0))
-    np.testing.assert_allclose(exact, o + t[:, None] * dd, atol=1e-9)
+    np.testing.assert_allclose(np.linalg.norm(exact, axis=1), 2.0, rtol=1e-13)  # on the sphere
+    # along the ray: the mesh hit sits on Embree's float32 copy of the ray, ~1e-7 from the float64 one
+    np.testing.assert_allclose(exact, o + t[:, None] * dd, atol=2e-6)
     assert np.abs(np.linalg.norm(p, axis=1) - 2.0).max() > 1e-2  # the mesh really was off the sphere
     torus = Torus(1.0, 0.25)
     q = np.array([[1.2, 0.01, 0.0]])  # just inside the tube's outer wall, ray along +x
