@@ -175,7 +175,8 @@ class SceneGeometry:
             corners = vertices[faces]
             face_normals = _unit(np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0]))
             self.meshes.append(_WorldMesh(vertices, faces, normals, face_normals, np.linalg.inv(m), nmat))
-        self.tracer = Tracer([(w.vertices, w.faces) for w in self.meshes], threads=threads, backend=backend)
+        self.tracer = Tracer([(w.vertices, w.faces, w.vertex_normals) for w in self.meshes], threads=threads,
+                             backend=backend)
 
     def close(self):
         """Release the Embree scene."""
@@ -437,9 +438,7 @@ def _shade_object(frame, obj, side, hits, directions, sel):
     shadows = [frame.plan.lights[li].shadows for li in frame.active]
     if obj.shading in ("phong", "exact"):
         if obj.shading == "phong":
-            normals = np.empty((sel.size, 3))
-            kernels.phong_normals(obj.vertex_normals, obj.faces, local_face, hits.u[sel], hits.v[sel],
-                                  obj.face_normals, normals)
+            normals = frame.tracer.shading_normals(hits, sel)
             points = p
         else:  # on the true primitive: the analytic point along the ray and its normal there
             p_obj = _transform_points(obj.object_from_world, p)

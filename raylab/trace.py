@@ -127,8 +127,9 @@ class Tracer:
 
     Parameters
     ----------
-    meshes : list of (vertices (V, 3) float64, faces (F, 3) int)
-        World-space meshes; the list index is the ``geom`` id reported in hits.
+    meshes : list of (vertices (V, 3) float64, faces (F, 3) int[, vertex_normals (V, 3)])
+        World-space meshes; the list index is the ``geom`` id reported in hits. Vertex normals,
+        when given, serve :meth:`shading_normals` (else the face normal stands in).
     threads : int, optional
         Threads per batch (default: ``os.cpu_count()``).
     backend : {"auto", "packets", "embreex"}
@@ -154,11 +155,13 @@ class Tracer:
         #: kind), float32 as given to the backend, so a benchmark can re-cast the very same rays.
         self.recording = recording
         self._lock = threading.Lock()
-        vertices, faces, self.face_offset = [], [], [0]
+        vertices, faces, normals, self.face_offset = [], [], [], [0]
         vertex_offset = 0
-        for v, f in meshes:
-            v = np.ascontiguousarray(v, dtype=np.float64)
-            f = np.ascontiguousarray(f, dtype=np.int64)
+        meshes = [tuple(m) for m in meshes]
+        for mesh in meshes:
+            v = np.ascontiguousarray(mesh[0], dtype=np.float64)
+            f = np.ascontiguousarray(mesh[1], dtype=np.int64)
+            normals.append(np.asarray(mesh[2], dtype=np.float64) if len(mesh) > 2 else np.zeros_like(v))
             vertices.append(v)
             faces.append(f + vertex_offset)
             vertex_offset += v.shape[0]
@@ -166,6 +169,7 @@ class Tracer:
         self.face_offset = np.asarray(self.face_offset, dtype=np.int64)
         self.vertices = np.concatenate(vertices) if vertices else np.zeros((0, 3))
         self.faces = np.concatenate(faces) if faces else np.zeros((0, 3), np.int64)
+        self.vertex_normals = np.concatenate(normals) if normals else np.zeros((0, 3))
         corners = self.vertices[self.faces]  # (F, 3, 3)
         normal = np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0])
         length = np.linalg.norm(normal, axis=-1)
@@ -180,7 +184,7 @@ class Tracer:
             if len(corners)
             else np.zeros(0)
         )
-        self._build([(v, f) for v, f in meshes])
+        self._build([(m[0], m[1]) for m in meshes])
 
     # -- backends -------------------------------------------------------------------------
     def _build(self, meshes):
@@ -308,6 +312,26 @@ class Tracer:
             return self._packets.occluded(o32, d32, tf32, threads=threads or self.threads,
                                           coherent=kind in COHERENT_KINDS)
         return self._run_embreex(o32, d32, tf32, occluded=True, threads=threads)
+
+    def shading_normals(self, hits: Hits, index=None) -> np.ndarray:
+        """Interpolated, renormalised vertex normals of ``hits`` (of rows ``index``), (m, 3) float64.
+
+        ``normalize((1 − u − v) n0 + u n1 + v n2)`` with Embree's barycentrics (Phong 1975); the
+        face normal where that vanishes (or where the mesh has no vertex normals); zero on misses.
+        """
+        from raylab._geometry_kernels import phong_normals
+
+        index = np.arange(len(hits)) if index is None else np.asarray(index)
+        face = hits.face[index]
+        hit = face >= 0
+        out = np.zeros((index.size, 3))
+        sel = index[hit]
+        if sel.size:
+            values = np.empty((sel.size, 3))
+            phong_normals(self.vertex_normals, self.faces, face[hit], hits.u[sel], hits.v[sel],
+                          self.face_normals, values)
+            out[hit] = values
+        return out
 
     def cast_only(self, batches) -> float:
         """Seconds the backend alone takes to cast recorded ``batches`` (no refinement, no counting)."""

@@ -155,3 +155,19 @@ def test_parallel_refinement_equals_serial():
         outs.append(out)
     for a, b in zip(*outs):
         np.testing.assert_array_equal(a, b)
+
+
+def test_hit_record_carries_the_interpolated_shading_normal():
+    """One triangle with vertex normals (0,0,1), (1,0,0), (0,1,0): at barycentrics (u, v) the
+    shading normal is normalize((1-u-v, ...)) by hand; without vertex normals it is the face normal."""
+    v = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
+    n = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
+    tracer = Tracer([(v, np.array([[0, 1, 2]]), n)], threads=1, backend="embreex")
+    hits = tracer.intersect(np.array([[0.2, 0.3, 1.0], [5.0, 5.0, 1.0]]), np.array([[0.0, 0.0, -1.0]] * 2))
+    ns = tracer.shading_normals(hits)
+    want = np.array([0.2, 0.3, 0.5]) / np.linalg.norm([0.2, 0.3, 0.5])  # (u n1 + v n2 + (1-u-v) n0)
+    np.testing.assert_allclose(ns[0], want, atol=1e-6)
+    np.testing.assert_array_equal(ns[1], 0.0)  # a miss
+    plain = Tracer([(v, np.array([[0, 1, 2]]))], threads=1, backend="embreex")
+    np.testing.assert_allclose(plain.shading_normals(plain.intersect(np.array([[0.2, 0.3, 1.0]]),
+                                                                     np.array([[0.0, 0.0, -1.0]]))), [[0, 0, 1]])
