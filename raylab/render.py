@@ -12,7 +12,8 @@ Where lighting is evaluated, per shading mode (the course's three models plus a 
 - ``gouraud``: once per vertex seen in the frame, with the vertex normals, interpolated with the
   hit's barycentrics (``GL_SMOOTH``);
 - ``phong``: per hit, with the interpolated and renormalised vertex normal;
-- ``exact``: per hit, with the primitive's analytic normal.
+- ``exact``: per hit, on the true primitive: the hit moved along its ray onto the analytic
+  surface (``shading.interpolation.exact_surface_points``), with the analytic normal there.
 
 Shadows: visibility is a per-pixel factor multiplied into each light's direct (diffuse +
 specular) term, in every mode, from a shadow ray cast at the exact hit point; the light's ambient
@@ -32,10 +33,10 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from raylab import _geometry_kernels as kernels
 from raylab import vectors
 from raylab.plan import make_plan
 from raylab.scene.camera import camera_rays
-from raylab import _geometry_kernels as kernels
 from raylab.shading.interpolation import exact_surface_points
 from raylab.trace import OFFSET_GAMMA, Tracer, error_bound, offset_origins
 
