@@ -484,7 +484,7 @@ def _shade_object(frame, obj, side, hits, directions, sel):
 # ---------------------------------------------------------------------------------------
 # Radiance along rays (surface colour + transmission)
 # ---------------------------------------------------------------------------------------
-def _radiance(frame, directions, hits, depth, channel=None):
+def _radiance(frame, directions, hits, depth, channel=None, media=None):
     """Colour seen along rays with closest ``hits``: background on a miss, else the blend."""
     n = directions.shape[0]
     out = np.broadcast_to(frame.background, (n, 3)).copy()
@@ -507,7 +507,7 @@ def _radiance(frame, directions, hits, depth, channel=None):
         with frame.timer("transmission"):
             from raylab.transmission import transmitted
 
-            behind = transmitted(frame, hits, directions, idx[through], depth, channel)
+            behind = transmitted(frame, hits, directions, idx[through], depth, channel, media)
     tt = t[through][:, None]
     out[idx[through]] = tt * surface[through] + (1.0 - tt) * behind
     return out

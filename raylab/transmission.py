@@ -13,8 +13,10 @@ blend), where ``I_t`` is the surface's own lighting and ``I_behind`` is, by mode
 So blend and Snell differ only in the geometry of the path. Which way a ray crosses an interface
 comes from the geometric side of the hit (``d · ng < 0``: entering the object, whose winding
 gives ``ng`` outward), so meshes with consistent winding work whatever their vertex normals
-say. The index outside every object is ``render.medium_ior`` (objects are not treated as nested
-media: a ray leaving an object returns to the surrounding medium).
+say. Each ray carries the stack of objects it is inside, so nested glass refracts at every
+interface by the ratio of the indices that meet there; outside every object the index is
+``render.medium_ior``. A camera placed inside a glass object starts in the surrounding medium
+(rays do not know what encloses their origin).
 
 Depth limit: after ``render.max_depth`` transmission bounces the path stops and the background
 colour stands in for ``I_behind`` (never NaN). Per-channel ``ior`` (dispersion) traces one path
@@ -48,16 +50,45 @@ def _dispersive(frame, geom):
                for g in np.unique(geom) for i in frame.objects[g].ior)
 
 
-def _continue(frame, origins_p, ng, error, directions, kind, depth, channel):
+def _continue(frame, origins_p, ng, error, directions, kind, depth, channel, media):
     from raylab.render import _radiance
 
     origins = offset_origins(origins_p, ng, directions, error)
     hits = frame.tracer.intersect(origins, directions, kind=kind, threads=frame.ray_threads)
-    return _radiance(frame, directions, hits, depth + 1, channel=channel)
+    return _radiance(frame, directions, hits, depth + 1, channel=channel, media=media)
 
 
-def transmitted(frame, hits, directions, idx, depth, channel=None):
-    """Colour behind the transparent hits ``idx`` (m, 3), by the plan's transmission mode."""
+def _without(media, geom):
+    """The stacks with object ``geom`` (one per row) taken out: what a ray leaving it is in."""
+    return np.where(media == geom[:, None], -1, media)
+
+
+def _top(media):
+    """Innermost enclosing object of each stack (its last entry), −1 for the surrounding medium."""
+    filled = media >= 0
+    last = media.shape[1] - 1 - np.argmax(filled[:, ::-1], axis=1)
+    return np.where(filled.any(axis=1), media[np.arange(media.shape[0]), last], -1)
+
+
+def _with(media, geom):
+    """The stacks with ``geom`` pushed on top (entering it): the first free slot after the top."""
+    out = media.copy()
+    filled = out >= 0
+    slot = np.where(filled.any(axis=1), out.shape[1] - np.argmax(filled[:, ::-1], axis=1), 0)
+    slot = np.minimum(slot, out.shape[1] - 1)  # full stack (deeper than max_depth): keep innermost
+    out[np.arange(out.shape[0]), slot] = geom
+    return out
+
+
+def transmitted(frame, hits, directions, idx, depth, channel=None, media=None):
+    """Colour behind the transparent hits ``idx`` (m, 3), by the plan's transmission mode.
+
+    ``media`` (n, max_depth + 1) int: per ray, the stack of objects it is inside (innermost
+    last, −1 padding; None: all rays in the surrounding medium). Snell and Fresnel bend each ray
+    with ``η = n_object / n_outside``, where ``n_outside`` is the index of the innermost object
+    enclosing the surface (``render.medium_ior`` when none), so nested glass refracts at every
+    interface by the ratio of the two indices that meet there.
+    """
     mode = frame.plan.transmission
     p = hits.position[idx]
     ng = hits.ng[idx]
@@ -65,30 +96,41 @@ def transmitted(frame, hits, directions, idx, depth, channel=None):
     d = directions[idx]
     d = d / np.linalg.norm(d, axis=-1, keepdims=True)
     if mode == "blend":
-        return _continue(frame, p, ng, error, d, "transmission", depth, channel)
+        return _continue(frame, p, ng, error, d, "transmission", depth, channel, None)
     if channel is None and _dispersive(frame, hits.geom[idx]):
         out = np.empty((idx.size, 3))
         for c in range(3):
-            out[:, c] = transmitted(frame, hits, directions, idx, depth, channel=c)[:, c]
+            out[:, c] = transmitted(frame, hits, directions, idx, depth, channel=c, media=media)[:, c]
         return out
-    side = (np.einsum("ij,ij->i", d, ng) > 0).astype(np.int64)
-    ior = _ior_table(frame, channel)[hits.geom[idx], side]
-    eta = ior / frame.scene.render.medium_ior  # n_back / n_front of the outward normal ng
+    geom = hits.geom[idx].astype(np.int64)
+    stacks = (np.full((idx.size, frame.plan.max_depth + 1), -1, np.int64) if media is None else media[idx])
+    leaving = np.einsum("ij,ij->i", d, ng) > 0
+    table = _ior_table(frame, channel)
+    ior = table[geom, leaving.astype(np.int64)]
+    outside_stacks = np.where(leaving[:, None], _without(stacks, geom), stacks)
+    enclosing = _top(outside_stacks)
+    n_outside = np.where(enclosing >= 0, table[np.maximum(enclosing, 0), 1], frame.scene.render.medium_ior)
+    eta = ior / n_outside  # n_back / n_front of the outward normal ng
     bent, tir = refract(d, ng, eta)
+    crossed = np.where(leaving[:, None], outside_stacks, _with(stacks, geom))  # after refraction
     if mode == "snell":
         out = np.empty((idx.size, 3))
-        for mask, kind in ((~tir, "refraction"), (tir, "reflection")):
+        for mask, kind, after in ((~tir, "refraction", crossed), (tir, "reflection", stacks)):
             sel = np.flatnonzero(mask)
             if sel.size:
-                out[sel] = _continue(frame, p[sel], ng[sel], error[sel], bent[sel], kind, depth, channel)
+                out[sel] = _continue(frame, p[sel], ng[sel], error[sel], bent[sel], kind, depth, channel, after[sel])
         return out
     # fresnel: R · L_reflected + T · L_refracted
     cos_i = -np.einsum("ij,ij->i", d, ng)
     r, t = fresnel(cos_i, eta, method=frame.scene.render.fresnel)
-    out = r[:, None] * _continue(frame, p, ng, error, reflect(d, ng), "reflection", depth, channel)
+    out = np.zeros((idx.size, 3))
+    sel = np.flatnonzero(r > 0)  # exact zeros cast nothing (e.g. η = 1: no interface at all)
+    if sel.size:
+        out[sel] = r[sel, None] * _continue(frame, p[sel], ng[sel], error[sel], reflect(d[sel], ng[sel]),
+                                            "reflection", depth, channel, stacks[sel])
     sel = np.flatnonzero((~tir) & (t > 0))
     if sel.size:
         out[sel] += t[sel, None] * _continue(
-            frame, p[sel], ng[sel], error[sel], bent[sel], "refraction", depth, channel
+            frame, p[sel], ng[sel], error[sel], bent[sel], "refraction", depth, channel, crossed[sel]
         )
     return out
