@@ -15,8 +15,8 @@ comes from the geometric side of the hit (``d · ng < 0``: entering the object, 
 gives ``ng`` outward), so meshes with consistent winding work whatever their vertex normals
 say. Each ray carries the stack of objects it is inside, so nested glass refracts at every
 interface by the ratio of the indices that meet there; outside every object the index is
-``render.medium_ior``. A camera placed inside a glass object starts in the surrounding medium
-(rays do not know what encloses their origin).
+``render.medium_ior``. A camera placed inside a glass object works too: its rays' first interface
+is a leaving one, bent from the glass to what lies outside it.
 
 Depth limit: after ``render.max_depth`` transmission bounces the path stops and the background
 colour stands in for ``I_behind`` (never NaN). Per-channel ``ior`` (dispersion) traces one path
