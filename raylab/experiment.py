@@ -16,6 +16,8 @@ and the number of timing repeats::
     full_scale = 4                   # --full multiplies camera width/height by this (default 4)
     analysis = [{ type = "scanline_profile", row_fraction = 0.5, variants = ["flat", "exact"] }]
                                      # optional extra figures (see ANALYSES); a bare name takes defaults
+    mask = { object = "ball" }       # optional: also measure over the pixels that see this object
+                                     # (or mask = { objects = ["slab", "ball"] }, any of them)
 
     [common]                         # optional: overrides applied to every variant first
     "camera.width" = 64
@@ -43,13 +45,22 @@ gives every combination of those grid axes its own reference: the variant with t
 levels on them and the reference's levels on the other axes (e.g. one reference per scene
 distance); explicit variants are measured against ``reference``.
 
+``experiment.mask`` adds masked metrics: every metric is computed twice, over the whole
+frame (column ``NAME``) and over the pixels where the variant *or* its reference sees one
+of the named objects (column ``NAME_masked``; see :data:`MASKED_SUFFIX`). An object's index
+is resolved by name in each scene separately (``Render.object_id`` holds the position in
+``scene.objects``, -1 on a miss); every name must exist in every variant's scene. FLIP's
+masked score is the mean over the mask of the FLIP map of the full images.
+
 Results go to ``results/<name>/<run_id>/`` where ``run_id`` is the first 12 hex digits of
 the SHA-256 of the resolved config (every variant's full scene dict, the experiment
 settings, the thread count and raylab's version; written as ``config.resolved.json``).
 The same config resumes in the same folder; an edited config gets a new folder. Per
 variant (file stem = the name with unsafe characters replaced): ``.png`` (sRGB),
-``.npy`` (linear float32), ``.error.png`` / ``.error.npy`` (FLIP error map against the
-reference), ``.stats.json`` (render statistics, timing, metrics) and, written last,
+``.npy`` (linear float32), ``.object_id.npy`` ((H, W) int32 object index per pixel, -1 on a
+miss; when the renderer returns one, always with a mask), ``.error.png`` / ``.error.npy``
+(FLIP error map against the reference), ``.stats.json`` (render statistics, timing,
+metrics) and, written last,
 ``.done.json``, the marker that lets a rerun skip the variant. Then ``table.csv`` and
 ``table.json`` (one row per variant) and, unless disabled, ``report.html``.
 """
@@ -86,6 +97,7 @@ from raylab.errors import ConfigError
 __all__ = [
     "ANALYSES",
     "COMPUTED",
+    "MASKED_SUFFIX",
     "Experiment",
     "Variant",
     "add_report_arguments",
@@ -142,8 +154,12 @@ COMPUTED: dict[str, dict[str, Any]] = {
 
 _EXPERIMENT_KEYS = {
     "name", "question", "scene", "reference", "repeats", "warmup", "metrics",
-    "data_range", "full_scale", "analysis", "reference_per",
+    "data_range", "full_scale", "analysis", "reference_per", "mask",
 }
+_MASK_KEYS = {"object", "objects"}
+
+#: Suffix of a metric's column when it is computed over the ``experiment.mask`` pixels only.
+MASKED_SUFFIX = "_masked"
 _TOP_KEYS = {"experiment", "scene", "common", "variants", "grid"}
 _NAME_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
 _SEGMENT_RE = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*)((?:\[\d+\])*)$")
@@ -217,6 +233,11 @@ class Experiment:
         Grid axis labels, in config order.
     reference_per : tuple[str, ...]
         The grid axes that have one reference per level combination.
+    mask : tuple[str, ...]
+        ``experiment.mask``'s object names (empty: no masked metrics).
+    mask_indices : dict[str, tuple[int, ...]]
+        Variant name -> the indices of the ``mask`` objects in that variant's
+        ``scene.objects`` (resolved per scene).
     """
 
     name: str
@@ -235,7 +256,14 @@ class Experiment:
     variants: tuple[Variant, ...]
     axes: tuple[str, ...] = ()
     reference_per: tuple[str, ...] = ()
+    mask: tuple[str, ...] = ()
+    mask_indices: dict[str, tuple[int, ...]] = field(default_factory=dict, repr=False)
     source_text: str = field(default="", repr=False)
+
+    @property
+    def masked_metrics(self) -> tuple[str, ...]:
+        """Column names of the masked metrics (``NAME_masked``), empty without a mask."""
+        return tuple(m + MASKED_SUFFIX for m in self.metrics) if self.mask else ()
 
     def resolved(self, threads: int) -> dict[str, Any]:
         """The resolved config: everything that determines the results (hashed for the run id).
@@ -251,23 +279,26 @@ class Experiment:
             JSON-able; contains no file-system paths, so the hash does not depend on where
             the repository lives.
         """
+        settings = {
+            "name": self.name,
+            "question": self.question,
+            "reference": self.reference,
+            "repeats": self.repeats,
+            "warmup": self.warmup,
+            "metrics": list(self.metrics),
+            "data_range": self.data_range,
+            "full": self.full,
+            "full_scale": self.full_scale,
+            "analysis": list(self.analysis),
+            "axes": list(self.axes),
+            "reference_per": list(self.reference_per),
+        }
+        if self.mask:  # only when set, so configs without a mask keep their run ids
+            settings["mask"] = {"objects": list(self.mask)}
         return {
             "raylab_version": raylab.__version__,
             "threads": int(threads),
-            "experiment": {
-                "name": self.name,
-                "question": self.question,
-                "reference": self.reference,
-                "repeats": self.repeats,
-                "warmup": self.warmup,
-                "metrics": list(self.metrics),
-                "data_range": self.data_range,
-                "full": self.full,
-                "full_scale": self.full_scale,
-                "analysis": list(self.analysis),
-                "axes": list(self.axes),
-                "reference_per": list(self.reference_per),
-            },
+            "experiment": settings,
             "variants": [
                 {"name": v.name, "stem": v.stem, "overrides": v.overrides, "scene": v.scene_data,
                  "levels": v.levels, "reference": v.reference, "computed": v.computed}
@@ -507,6 +538,8 @@ def load_experiment(path: str | os.PathLike, *, full: bool = False) -> Experimen
     if len(set(metric_names)) != len(metric_names):
         raise ConfigError(src, "experiment.metrics", metric_names, "lists a metric twice")
 
+    mask_names = _mask_names(src, exp.get("mask"))
+
     analysis_raw = exp.get("analysis", [])
     if not isinstance(analysis_raw, list):
         raise ConfigError(src, "experiment.analysis", analysis_raw,
@@ -592,7 +625,8 @@ def load_experiment(path: str | os.PathLike, *, full: bool = False) -> Experimen
     # References first (the reference, then the group references), stable otherwise.
     declared.sort(key=lambda item: (item[0] != reference, reference_of[item[0]] != item[0]))
 
-    analysis = [_analysis_entry(src, i, a, names, axis_labels, metric_names) for i, a in enumerate(analysis_raw)]
+    measured = list(metric_names) + ([m + MASKED_SUFFIX for m in metric_names] if mask_names else [])
+    analysis = [_analysis_entry(src, i, a, names, axis_labels, measured) for i, a in enumerate(analysis_raw)]
 
     variants: list[Variant] = []
     taken: set[str] = set()
@@ -627,11 +661,48 @@ def load_experiment(path: str | os.PathLike, *, full: bool = False) -> Experimen
         scene_base_dir=scene_base_dir, reference=reference, repeats=repeats, warmup=warmup,
         metrics=tuple(metric_names), data_range=data_range, full=bool(full), full_scale=full_scale,
         analysis=tuple(analysis), variants=tuple(variants), axes=tuple(axis_labels),
-        reference_per=tuple(reference_per), source_text=source_text,
+        reference_per=tuple(reference_per), mask=mask_names, source_text=source_text,
     )
     for variant in experiment.variants:  # validate every scene before anything renders
-        _build_scene(experiment, variant)
+        scene = _build_scene(experiment, variant)
+        if mask_names:
+            index = {o.name: i for i, o in enumerate(scene.objects)}
+            for j, mname in enumerate(mask_names):
+                if mname not in index:
+                    where = "experiment.mask.object" if "object" in exp["mask"] else f"experiment.mask.objects[{j}]"
+                    raise ConfigError(src, where, mname,
+                                      f"no object of that name in variant {variant.name!r}'s scene; "
+                                      f"objects: {sorted(index)[:12]}")
+            experiment.mask_indices[variant.name] = tuple(index[m] for m in mask_names)
     return experiment
+
+
+def _mask_names(src: str, mask: Any) -> tuple[str, ...]:
+    """Validate ``experiment.mask`` (``{ object = NAME }`` or ``{ objects = [NAME, ...] }``)."""
+    if mask is None:
+        return ()
+    if not isinstance(mask, dict):
+        raise ConfigError(src, "experiment.mask", mask,
+                          "must be a table: { object = \"NAME\" } or { objects = [\"NAME\", ...] }")
+    for key in mask:
+        if key not in _MASK_KEYS:
+            raise ConfigError(src, f"experiment.mask.{key}", mask[key], f"unknown key; allowed: {sorted(_MASK_KEYS)}")
+    if len(mask) != 1:
+        raise ConfigError(src, "experiment.mask", mask, "give exactly one of 'object' (a name) or 'objects' (a list)")
+    if "object" in mask:
+        value = mask["object"]
+        if not isinstance(value, str) or not value:
+            raise ConfigError(src, "experiment.mask.object", value, "must be a non-empty object name")
+        return (value,)
+    value = mask["objects"]
+    if not isinstance(value, list) or not value:
+        raise ConfigError(src, "experiment.mask.objects", value, "must be a non-empty list of object names")
+    for j, v in enumerate(value):
+        if not isinstance(v, str) or not v:
+            raise ConfigError(src, f"experiment.mask.objects[{j}]", v, "must be a non-empty object name")
+    if len(set(value)) != len(value):
+        raise ConfigError(src, "experiment.mask.objects", value, "lists an object twice")
+    return tuple(value)
 
 
 def _grid_axes(src: str, grid: dict[str, Any]) -> list[tuple[str, list[tuple[str, list[tuple[str, Any, str]]]]]]:
@@ -946,7 +1017,20 @@ def _time_renders(render_fn, scene, *, threads, warmup, repeats):
     return result, timing
 
 
-def _run_variant(experiment, variant, run_dir, config_sha, *, reference_image, render_fn, threads):
+def _metric_mask(experiment, variant, object_id, reference_object_id) -> np.ndarray:
+    """Pixels where the variant or its reference sees a mask object, (H, W) bool."""
+    mine = np.isin(object_id, experiment.mask_indices[variant.name])
+    theirs = np.isin(reference_object_id, experiment.mask_indices[variant.reference])
+    mask = mine | theirs
+    if not mask.any():
+        raise ConfigError(str(experiment.source), "experiment.mask", list(experiment.mask),
+                          f"variant {variant.name!r}: no pixel of it or of its reference "
+                          f"{variant.reference!r} sees these objects")
+    return mask
+
+
+def _run_variant(experiment, variant, run_dir, config_sha, *, reference_image, reference_object_id,
+                 render_fn, threads):
     from raylab import output
     from raylab.report.figures import error_map_png
 
@@ -962,10 +1046,31 @@ def _run_variant(experiment, variant, run_dir, config_sha, *, reference_image, r
         raise ConfigError(str(experiment.source), f"variants.{variant.name}", image.shape[:2],
                           f"image size differs from the reference's {ref.shape[:2]}: "
                           "variants must keep the reference's resolution")
+    object_id = getattr(result, "object_id", None)
+    if object_id is not None:
+        object_id = np.asarray(object_id, dtype=np.int32)
+        if object_id.shape != image.shape[:2]:
+            raise RuntimeError(f"variant {variant.name!r}: object_id of shape {object_id.shape} "
+                               f"for an image of {image.shape[:2]}")
+    elif experiment.mask:
+        raise RuntimeError(f"variant {variant.name!r}: experiment.mask needs the render's object_id")
     flip_mean, flip_map = _metrics.flip(image, ref)  # the error map; FLIP is computed once
     others = [m for m in experiment.metrics if m != "flip"]
     computed = _metrics.compute_metrics(image, ref, others, data_range=experiment.data_range)
     values = {m: (flip_mean if m == "flip" else computed[m]) for m in experiment.metrics}
+    masked: dict[str, float] = {}
+    mask_info: dict[str, Any] | None = None
+    if experiment.mask:
+        ref_ids = object_id if reference_object_id is None else reference_object_id
+        if ref_ids.shape != object_id.shape:
+            raise RuntimeError(f"variant {variant.name!r}: reference object_id has shape {ref_ids.shape}")
+        mask = _metric_mask(experiment, variant, object_id, ref_ids)
+        computed_m = _metrics.compute_metrics(image, ref, others, data_range=experiment.data_range, mask=mask)
+        flip_m = float(np.mean(flip_map[mask], dtype=np.float64)) if "flip" in experiment.metrics else None
+        masked = {m + MASKED_SUFFIX: (flip_m if m == "flip" else computed_m[m]) for m in experiment.metrics}
+        mask_info = {"objects": list(experiment.mask), "object_index": list(experiment.mask_indices[variant.name]),
+                     "reference_object_index": list(experiment.mask_indices[variant.reference]),
+                     "pixels": int(mask.sum()), "rule": "variant or reference sees one of the objects"}
 
     files = {
         "png": f"{variant.stem}.png",
@@ -974,8 +1079,12 @@ def _run_variant(experiment, variant, run_dir, config_sha, *, reference_image, r
         "error_npy": f"{variant.stem}.error.npy",
         "stats": f"{variant.stem}.stats.json",
     }
+    if object_id is not None:
+        files["object_id"] = f"{variant.stem}.object_id.npy"
     output.write_png(run_dir / files["png"], image)
     output.write_npy(run_dir / files["npy"], image)
+    if object_id is not None:
+        output.write_npy(run_dir / files["object_id"], object_id)
     output.write_bytes(run_dir / files["error_png"], error_map_png(flip_map, vmax=1.0))
     output.write_npy(run_dir / files["error_npy"], flip_map.astype(np.float32))
     stats = {
@@ -986,6 +1095,7 @@ def _run_variant(experiment, variant, run_dir, config_sha, *, reference_image, r
         "overrides": variant.overrides,
         "computed": variant.computed,
         "metrics": values,
+        **({"metrics_masked": masked, "mask": mask_info} if experiment.mask else {}),
         "error_map": {"kind": "flip", "mean": flip_mean, "vmin": 0.0, "vmax": 1.0, "colormap": "magma"},
         "timing": timing,
         "render": result.stats,
@@ -1002,7 +1112,7 @@ def _run_variant(experiment, variant, run_dir, config_sha, *, reference_image, r
         "git_commit": _git_commit(),
     }
     output.write_json(run_dir / f"{variant.stem}.done.json", marker)  # LAST: marks completion
-    return image
+    return image, object_id
 
 
 def _table_rows(experiment: Experiment, run_dir: Path) -> list[dict[str, Any]]:
@@ -1019,6 +1129,9 @@ def _table_rows(experiment: Experiment, run_dir: Path) -> list[dict[str, Any]]:
             "reference": variant.reference,
         }
         row.update({m: stats["metrics"][m] for m in experiment.metrics})
+        if experiment.mask:
+            row.update({m: stats["metrics_masked"][m] for m in experiment.masked_metrics})
+            row["mask_pixels"] = stats["mask"]["pixels"]
         row["seconds_median"] = timing["wall_seconds_median"]
         for stage, value in timing["stage_seconds_median"].items():
             row[f"seconds.{stage}"] = value
@@ -1038,7 +1151,11 @@ def _write_tables(run_dir: Path, experiment: Experiment, rows: list[dict[str, An
         "question": experiment.question,
         "reference": experiment.reference,
         "metrics": list(experiment.metrics),
-        "lower_is_better": {m: m not in _metrics.HIGHER_IS_BETTER for m in experiment.metrics},
+        "masked_metrics": list(experiment.masked_metrics),
+        "mask": {"objects": list(experiment.mask), "rule": "variant or reference sees one of the objects",
+                 "suffix": MASKED_SUFFIX} if experiment.mask else None,
+        "lower_is_better": {m + suffix: m not in _metrics.HIGHER_IS_BETTER for m in experiment.metrics
+                            for suffix in ("", *((MASKED_SUFFIX,) if experiment.mask else ()))},
         "axes": list(experiment.axes),
         "reference_per": list(experiment.reference_per),
         "rows": rows,
@@ -1152,6 +1269,7 @@ def run_experiment(
         output.write_text(hash_file, config_sha + "\n")
 
     reference_images: dict[str, np.ndarray] = {}  # references come first
+    reference_ids: dict[str, np.ndarray | None] = {}
     bar = _progress(experiment.variants, total=len(experiment.variants), enabled=progress,
                     desc=experiment.name)
     for variant in bar:
@@ -1161,12 +1279,17 @@ def run_experiment(
         if _marker_valid(run_dir, variant, config_sha) is not None:
             if is_reference:  # reload it for the metrics of the variants measured against it
                 reference_images[variant.name] = np.load(run_dir / f"{variant.stem}.npy", allow_pickle=False)
+                ids_path = run_dir / f"{variant.stem}.object_id.npy"
+                reference_ids[variant.name] = np.load(ids_path, allow_pickle=False) if ids_path.is_file() else None
         else:
-            image = _run_variant(experiment, variant, run_dir, config_sha,
-                                 reference_image=None if is_reference else reference_images[variant.reference],
-                                 render_fn=render_fn, threads=threads)
+            image, object_id = _run_variant(
+                experiment, variant, run_dir, config_sha,
+                reference_image=None if is_reference else reference_images[variant.reference],
+                reference_object_id=None if is_reference else reference_ids[variant.reference],
+                render_fn=render_fn, threads=threads)
             if is_reference:
                 reference_images[variant.name] = image
+                reference_ids[variant.name] = object_id
 
     _write_tables(run_dir, experiment, _table_rows(experiment, run_dir))
     if report:

@@ -9,8 +9,13 @@ clip the linear values to the displayable range ``[0, 1]`` (documented per
 function).
 
 ``METRICS`` maps the metric names used in experiment configs to functions
-``f(img, ref, *, data_range) -> float``; :func:`compute_metrics` evaluates a list
-of them, sharing the CIEDE2000 computation between its mean and 95th percentile.
+``f(img, ref, *, data_range, mask=None) -> float``; :func:`compute_metrics` evaluates a
+list of them, sharing the CIEDE2000 computation between its mean and 95th percentile.
+
+Every metric takes an optional ``mask``: an ``(H, W)`` boolean array selecting the pixels
+the score is taken over (e.g. the pixels that see one object). The per-pixel quantity is
+computed on the full images (FLIP's spatial filters see the whole frame) and only the
+reduction (mean, max, percentile) runs over the selected pixels.
 """
 
 from __future__ import annotations
@@ -71,6 +76,43 @@ def _pair(img, ref, *, channels: bool = True) -> tuple[np.ndarray, np.ndarray]:
     return a, b
 
 
+def _check_mask(mask, shape: tuple[int, ...]) -> np.ndarray | None:
+    """Validate a pixel mask against an image shape ``(..., 3)``.
+
+    Parameters
+    ----------
+    mask : (...) bool array_like or None
+        True for the pixels to measure; its shape is the image's without the channel axis.
+    shape : tuple of int
+        Shape of the images, ``(..., 3)``.
+
+    Returns
+    -------
+    (...) bool ndarray or None
+        None when ``mask`` is None.
+
+    Raises
+    ------
+    ValueError
+        ``mask`` is not boolean, has the wrong shape or selects no pixel.
+    """
+    if mask is None:
+        return None
+    m = np.asarray(mask)
+    if m.dtype != np.bool_:
+        raise ValueError(f"mask must be a boolean array, got dtype {m.dtype}")
+    if m.shape != tuple(shape[:-1]):
+        raise ValueError(f"mask shape {m.shape} differs from the image's pixel shape {tuple(shape[:-1])}")
+    if not m.any():
+        raise ValueError("mask selects no pixel: the metric is undefined")
+    return m
+
+
+def _select(values: np.ndarray, mask: np.ndarray | None) -> np.ndarray:
+    """``values`` (pixel shape first) restricted to the masked pixels; all of it without a mask."""
+    return values if mask is None else values[mask]
+
+
 def _map_dtype(img, ref) -> np.dtype:
     """float32 if both inputs are float32, else float64 (the house dtype rule)."""
     if np.asarray(img).dtype == np.float32 and np.asarray(ref).dtype == np.float32:
@@ -78,23 +120,32 @@ def _map_dtype(img, ref) -> np.dtype:
     return np.dtype(np.float64)
 
 
-def rmse(img, ref) -> float:
-    """Root-mean-square error over all pixels and channels.
+def rmse(img, ref, *, mask=None) -> float:
+    """Root-mean-square error over all pixels (or the masked ones) and channels.
 
     Parameters
     ----------
     img, ref : (H, W, 3) array_like
         Test image and reference, linear RGB, same shape. Any leading shape works.
+    mask : (H, W) bool array_like, optional
+        Pixels to measure (at least one True); default every pixel.
 
     Returns
     -------
     float
         ``sqrt(mean((img - ref)**2))``, in the images' linear units; 0 for identical images.
 
+    Raises
+    ------
+    ValueError
+        Bad shapes, non-finite values, or a mask that is not boolean, of the wrong
+        shape or empty (the same for every metric here).
+
     Notes
     -----
     Computed in float64 on unclipped linear values. The mean runs over every
-    pixel and every channel (``H * W * 3`` terms).
+    selected pixel and every channel (``3 * mask.sum()`` terms, ``H * W * 3``
+    without a mask).
 
     References
     ----------
@@ -102,16 +153,19 @@ def rmse(img, ref) -> float:
     Processing Magazine 26(1).
     """
     a, b = _pair(img, ref)
-    return float(np.sqrt(np.mean((a - b) ** 2)))
+    m = _check_mask(mask, a.shape)
+    return float(np.sqrt(np.mean(_select((a - b) ** 2, m))))
 
 
-def max_abs_error(img, ref) -> float:
-    """Largest absolute difference over all pixels and channels.
+def max_abs_error(img, ref, *, mask=None) -> float:
+    """Largest absolute difference over all pixels (or the masked ones) and channels.
 
     Parameters
     ----------
     img, ref : (H, W, 3) array_like
         Test image and reference, linear RGB, same shape.
+    mask : (H, W) bool array_like, optional
+        Pixels to measure (at least one True); default every pixel.
 
     Returns
     -------
@@ -123,10 +177,11 @@ def max_abs_error(img, ref) -> float:
     Computed in float64 on unclipped linear values.
     """
     a, b = _pair(img, ref)
-    return float(np.max(np.abs(a - b)))
+    m = _check_mask(mask, a.shape)
+    return float(np.max(_select(np.abs(a - b), m)))
 
 
-def psnr(img, ref, *, data_range: float) -> float:
+def psnr(img, ref, *, data_range: float, mask=None) -> float:
     """Peak signal-to-noise ratio in decibels.
 
     Parameters
@@ -136,6 +191,8 @@ def psnr(img, ref, *, data_range: float) -> float:
     data_range : float
         The peak value ``R`` of the signal, > 0 (1.0 for images whose white is 1).
         Required: it cannot be inferred from float data (scikit-image's rule).
+    mask : (H, W) bool array_like, optional
+        Pixels to measure (at least one True); default every pixel.
 
     Returns
     -------
@@ -145,8 +202,8 @@ def psnr(img, ref, *, data_range: float) -> float:
 
     Notes
     -----
-    MSE is the mean over all pixels and channels of ``(img - ref)**2``, on
-    unclipped linear values, in float64.
+    MSE is the mean over all (or the masked) pixels and channels of
+    ``(img - ref)**2``, on unclipped linear values, in float64.
 
     References
     ----------
@@ -156,7 +213,8 @@ def psnr(img, ref, *, data_range: float) -> float:
     if not (np.isfinite(data_range) and data_range > 0):
         raise ValueError(f"data_range must be a finite positive number, got {data_range!r}")
     a, b = _pair(img, ref)
-    mse = float(np.mean((a - b) ** 2))
+    m = _check_mask(mask, a.shape)
+    mse = float(np.mean(_select((a - b) ** 2, m)))
     if mse == 0.0:
         return float("inf")
     return float(10.0 * np.log10(float(data_range) ** 2 / mse))
@@ -221,22 +279,25 @@ def ciede2000_lab(lab1, lab2) -> np.ndarray:
     )
 
 
-def ciede2000(img, ref) -> tuple[float, float, np.ndarray]:
+def ciede2000(img, ref, *, mask=None) -> tuple[float, float, np.ndarray]:
     """Per-pixel CIEDE2000 between two linear RGB images; mean, 95th percentile and map.
 
     Parameters
     ----------
     img, ref : (H, W, 3) array_like
         Test image and reference, linear sRGB.
+    mask : (H, W) bool array_like, optional
+        Pixels the mean and percentile run over (at least one True); default every pixel.
 
     Returns
     -------
     mean : float
-        Mean ΔE00 over pixels.
+        Mean ΔE00 over the (masked) pixels.
     p95 : float
-        95th percentile of ΔE00 over pixels (numpy's linear interpolation).
+        95th percentile of ΔE00 over the (masked) pixels (numpy's linear interpolation).
     error_map : (H, W) ndarray
-        ΔE00 per pixel; float32 if both inputs are float32, else float64.
+        ΔE00 per pixel, every pixel (the mask does not apply to it); float32 if both
+        inputs are float32, else float64.
 
     Notes
     -----
@@ -249,10 +310,12 @@ def ciede2000(img, ref) -> tuple[float, float, np.ndarray]:
     Sharma, Wu & Dalal (2005), Color Research & Application 30(1).
     """
     a, b = _pair(img, ref)
+    m = _check_mask(mask, a.shape)
     error = ciede2000_lab(linear_srgb_to_lab(a), linear_srgb_to_lab(b))
+    selected = _select(error, m)
     return (
-        float(np.mean(error)),
-        float(np.percentile(error, 95.0)),
+        float(np.mean(selected)),
+        float(np.percentile(selected, 95.0)),
         error.astype(_map_dtype(img, ref)),
     )
 
@@ -263,20 +326,24 @@ def _srgb_encode_ldr(linear: np.ndarray) -> np.ndarray:
     return np.ascontiguousarray(np.clip(encoded, 0.0, 1.0), dtype=np.float32)
 
 
-def flip(img, ref) -> tuple[float, np.ndarray]:
+def flip(img, ref, *, mask=None) -> tuple[float, np.ndarray]:
     """NVIDIA's LDR-FLIP perceptual difference between two linear RGB images.
 
     Parameters
     ----------
     img, ref : (H, W, 3) array_like
         Test image and reference, linear sRGB.
+    mask : (H, W) bool array_like, optional
+        Pixels the mean runs over (at least one True); default every pixel.
 
     Returns
     -------
     mean : float
-        Mean FLIP error over pixels, in [0, 1]; 0 for identical images.
+        Mean FLIP error over the (masked) pixels, in [0, 1]; 0 for identical images.
     error_map : (H, W) ndarray
-        FLIP error per pixel in [0, 1]; float32 if both inputs are float32, else float64.
+        FLIP error per pixel in [0, 1], computed on the full images (FLIP filters
+        across pixels, so a masked pixel's value depends on its unmasked neighbours);
+        float32 if both inputs are float32, else float64.
 
     Notes
     -----
@@ -296,6 +363,7 @@ def flip(img, ref) -> tuple[float, np.ndarray]:
     import flip_evaluator
 
     a, b = _pair(img, ref)
+    m = _check_mask(mask, a.shape)
     error_map, mean, _ = flip_evaluator.evaluate(
         _srgb_encode_ldr(b),
         _srgb_encode_ldr(a),
@@ -305,30 +373,32 @@ def flip(img, ref) -> tuple[float, np.ndarray]:
         computeMeanError=True,
     )
     error_map = np.asarray(error_map).reshape(a.shape[:-1])
+    if m is not None:
+        mean = np.mean(error_map[m], dtype=np.float64)
     return float(mean), error_map.astype(_map_dtype(img, ref))
 
 
-def _ciede2000_mean(img, ref, *, data_range: float = 1.0) -> float:
-    return ciede2000(img, ref)[0]
+def _ciede2000_mean(img, ref, *, data_range: float = 1.0, mask=None) -> float:
+    return ciede2000(img, ref, mask=mask)[0]
 
 
-def _ciede2000_p95(img, ref, *, data_range: float = 1.0) -> float:
-    return ciede2000(img, ref)[1]
+def _ciede2000_p95(img, ref, *, data_range: float = 1.0, mask=None) -> float:
+    return ciede2000(img, ref, mask=mask)[1]
 
 
-def _flip_mean(img, ref, *, data_range: float = 1.0) -> float:
-    return flip(img, ref)[0]
+def _flip_mean(img, ref, *, data_range: float = 1.0, mask=None) -> float:
+    return flip(img, ref, mask=mask)[0]
 
 
-def _rmse(img, ref, *, data_range: float = 1.0) -> float:
-    return rmse(img, ref)
+def _rmse(img, ref, *, data_range: float = 1.0, mask=None) -> float:
+    return rmse(img, ref, mask=mask)
 
 
-def _max_abs(img, ref, *, data_range: float = 1.0) -> float:
-    return max_abs_error(img, ref)
+def _max_abs(img, ref, *, data_range: float = 1.0, mask=None) -> float:
+    return max_abs_error(img, ref, mask=mask)
 
 
-#: Metric name (as written in experiment configs) -> ``f(img, ref, *, data_range) -> float``.
+#: Metric name (as written in experiment configs) -> ``f(img, ref, *, data_range, mask=None) -> float``.
 #: Lower is better for every metric except ``psnr`` (see :data:`HIGHER_IS_BETTER`).
 METRICS: dict[str, Callable[..., float]] = {
     "rmse": _rmse,
@@ -343,7 +413,7 @@ METRICS: dict[str, Callable[..., float]] = {
 HIGHER_IS_BETTER = frozenset({"psnr"})
 
 
-def compute_metrics(img, ref, names: Iterable[str], *, data_range: float = 1.0) -> dict[str, float]:
+def compute_metrics(img, ref, names: Iterable[str], *, data_range: float = 1.0, mask=None) -> dict[str, float]:
     """Evaluate the named metrics of ``img`` against ``ref``.
 
     Parameters
@@ -354,6 +424,8 @@ def compute_metrics(img, ref, names: Iterable[str], *, data_range: float = 1.0) 
         Keys of :data:`METRICS`.
     data_range : float
         Peak value for PSNR, > 0.
+    mask : (H, W) bool array_like, optional
+        Pixels every metric is taken over (at least one True); default every pixel.
 
     Returns
     -------
@@ -374,14 +446,14 @@ def compute_metrics(img, ref, names: Iterable[str], *, data_range: float = 1.0) 
     if unknown:
         raise KeyError(f"unknown metric(s) {unknown}; known: {sorted(METRICS)}")
     out: dict[str, float] = {}
-    de = ciede2000(img, ref) if {"ciede2000_mean", "ciede2000_p95"} & set(names) else None
+    de = ciede2000(img, ref, mask=mask) if {"ciede2000_mean", "ciede2000_p95"} & set(names) else None
     for name in names:
         if name == "ciede2000_mean":
             out[name] = de[0]
         elif name == "ciede2000_p95":
             out[name] = de[1]
         else:
-            out[name] = float(METRICS[name](img, ref, data_range=data_range))
+            out[name] = float(METRICS[name](img, ref, data_range=data_range, mask=mask))
     return out
 
 

@@ -519,3 +519,78 @@ def test_written_files_get_the_umask_mode(tmp_path):
     os.umask(old)
     target = output.write_text(tmp_path / "a.txt", "x")
     assert stat.S_IMODE(target.stat().st_mode) == 0o666 & ~old
+
+
+# ----------------------------------------------------------------------------- masked metrics
+
+
+@pytest.mark.parametrize(
+    "mask, key_path, value",
+    [
+        ('mask = "ball"', "experiment.mask", "'ball'"),
+        ('mask = { objekt = "ball" }', "experiment.mask.objekt", "'ball'"),
+        ('mask = { object = "ball", objects = ["ball"] }', "experiment.mask", "{'object': 'ball'"),
+        ('mask = { object = 3 }', "experiment.mask.object", "3"),
+        ('mask = { objects = [] }', "experiment.mask.objects", "[]"),
+        ('mask = { objects = ["ball", "ball"] }', "experiment.mask.objects", "['ball', 'ball']"),
+        ('mask = { object = "cube" }', "experiment.mask.object", "'cube'"),
+        ('mask = { objects = ["ball", "cube"] }', "experiment.mask.objects[1]", "'cube'"),
+    ],
+)
+def test_mask_config_errors_name_key_path_and_value(tmp_path, mask, key_path, value):
+    path = _write(tmp_path, VARIANTS, extra=mask)
+    with pytest.raises(ConfigError) as info:
+        ex.load_experiment(path)
+    assert f"{key_path} = {value}" in str(info.value)
+    assert str(path) in str(info.value)
+
+
+def test_mask_changes_the_run_id_only_when_set(tmp_path):
+    plain = ex.load_experiment(_write(tmp_path, VARIANTS))
+    masked = ex.load_experiment(_write(tmp_path, VARIANTS, name="m.toml", extra='mask = { object = "ball" }'))
+    assert "mask" not in plain.resolved(1)["experiment"]
+    assert masked.resolved(1)["experiment"]["mask"] == {"objects": ["ball"]}
+    assert masked.masked_metrics == ("rmse_masked", "psnr_masked", "flip_masked")
+    assert masked.mask_indices == {"exact": (0,), "flat": (0,), "gouraud": (0,)}
+
+
+def test_masked_metrics_recomputed_from_the_run_files(tmp_path):
+    path = _write(tmp_path, VARIANTS, repeats=1, extra='mask = { object = "ball" }')
+    run_dir = ex.run_experiment(path, results_root=tmp_path / "results", progress=False, threads=1,
+                                report=False)
+    table = _table(run_dir)
+    assert table["masked_metrics"] == ["rmse_masked", "psnr_masked", "flip_masked"]
+    assert table["mask"]["objects"] == ["ball"]
+    assert table["lower_is_better"]["rmse_masked"] and not table["lower_is_better"]["psnr_masked"]
+    rows = {r["variant"]: r for r in table["rows"]}
+    ref = np.load(run_dir / "exact.npy")
+    ref_ids = np.load(run_dir / "exact.object_id.npy")
+    assert ref_ids.dtype == np.int32 and ref_ids.shape == (12, 16)
+    assert set(np.unique(ref_ids)) == {-1, 0} and 0 < (ref_ids == 0).sum() < ref_ids.size
+    for name in ("flat", "gouraud"):
+        img = np.load(run_dir / f"{name}.npy")
+        ids = np.load(run_dir / f"{name}.object_id.npy")
+        mask = (ids == 0) | (ref_ids == 0)
+        assert rows[name]["mask_pixels"] == int(mask.sum())
+        diff = (img.astype(np.float64) - ref) ** 2
+        assert rows[name]["rmse_masked"] == pytest.approx(np.sqrt(diff[mask].mean()), rel=1e-9)
+        # the pixels that see no ball are background in both images: the whole-frame squared
+        # error is the masked one diluted by the pixel count
+        np.testing.assert_array_equal(diff[~mask], 0.0)
+        assert rows[name]["rmse"] ** 2 * mask.size == pytest.approx(rows[name]["rmse_masked"] ** 2 * mask.sum(),
+                                                                     rel=1e-9)
+        assert rows[name]["psnr_masked"] == pytest.approx(-20 * np.log10(rows[name]["rmse_masked"]), rel=1e-9)
+        flip_map = np.load(run_dir / f"{name}.error.npy")
+        assert rows[name]["flip_masked"] == pytest.approx(float(flip_map[mask].mean(dtype=np.float64)), rel=1e-6)
+    assert rows["exact"]["rmse_masked"] == 0.0
+    # the CSV carries both columns
+    header = (run_dir / "table.csv").read_text().splitlines()[0].split(",")
+    assert {"rmse", "rmse_masked", "mask_pixels"} <= set(header)
+
+
+def test_mask_needs_the_object_in_view(tmp_path):
+    away = '\n"objects[0].translate" = [40.0, 0.0, 0.0]'  # the ball out of view
+    body = VARIANTS.replace("[variants.exact]", "[variants.exact]" + away)
+    path = _write(tmp_path, body, repeats=1, extra='mask = { object = "ball" }')
+    with pytest.raises(ConfigError, match="no pixel"):
+        ex.run_experiment(path, results_root=tmp_path / "results", progress=False, threads=1, report=False)

@@ -152,3 +152,70 @@ def test_invalid_inputs_are_rejected():
         metrics.rmse(bad, a)
     with pytest.raises(KeyError, match="ssim"):
         metrics.compute_metrics(a, a, ["rmse", "ssim"])
+
+
+# ----------------------------------------------------------------------------- masks
+
+
+def _masked_pair(c=0.2, outside=0.5):
+    """ref random; img = ref + c inside a rectangle, ref + (-1)^k outside (large, ignored)."""
+    ref = _image(8, (20, 30, 3))
+    mask = np.zeros((20, 30), bool)
+    mask[4:11, 7:19] = True  # 7 x 12 = 84 pixels
+    img = ref.copy()
+    img[mask] += c
+    img[~mask] -= outside
+    return img, ref, mask
+
+
+def test_masked_offset_by_hand():
+    c = 0.2
+    img, ref, mask = _masked_pair(c)
+    assert metrics.rmse(img, ref, mask=mask) == pytest.approx(c, rel=1e-12)
+    assert metrics.max_abs_error(img, ref, mask=mask) == pytest.approx(c, rel=1e-12)
+    assert metrics.psnr(img, ref, data_range=1.0, mask=mask) == pytest.approx(20 * math.log10(1.0 / c), rel=1e-9)
+    # whole frame: 84 pixels at c, 516 at 0.5 -> sqrt((84 c^2 + 516 * 0.25) / 600)
+    assert metrics.rmse(img, ref) == pytest.approx(math.sqrt((84 * c * c + 516 * 0.25) / 600), rel=1e-12)
+    assert metrics.max_abs_error(img, ref) == pytest.approx(0.5, rel=1e-12)
+    out = metrics.compute_metrics(img, ref, ["rmse", "max_abs", "psnr"], data_range=1.0, mask=mask)
+    assert out["rmse"] == pytest.approx(c, rel=1e-12) and out["max_abs"] == pytest.approx(c, rel=1e-12)
+
+
+def test_differences_outside_the_mask_are_ignored():
+    img, ref, mask = _masked_pair(c=0.0)  # equal inside, very different outside
+    pixel_metrics = [m for m in metrics.METRICS if m != "flip"]  # FLIP filters across the mask's edge
+    for name, value in metrics.compute_metrics(img, ref, pixel_metrics, mask=mask).items():
+        assert value == (math.inf if name == "psnr" else 0.0), name
+    # and the unmasked scores do see the outside difference
+    assert metrics.compute_metrics(img, ref, ["ciede2000_mean"])["ciede2000_mean"] > 1.0
+
+
+def test_masked_ciede2000_and_flip_reduce_the_full_maps():
+    img, ref, mask = _masked_pair(c=0.1, outside=0.3)
+    img = np.clip(img, 0, 1)
+    mean, p95, emap = metrics.ciede2000(img, ref, mask=mask)
+    full_mean, _, full_map = metrics.ciede2000(img, ref)
+    np.testing.assert_array_equal(emap, full_map)  # the map is not masked
+    assert mean == pytest.approx(float(np.mean(full_map[mask])), rel=1e-12)
+    assert p95 == pytest.approx(float(np.percentile(full_map[mask], 95)), rel=1e-12)
+    assert mean != pytest.approx(full_mean, rel=1e-3)
+    fmean, fmap = metrics.flip(img, ref, mask=mask)
+    _, full_fmap = metrics.flip(img, ref)
+    np.testing.assert_array_equal(fmap, full_fmap)  # FLIP computed on the full images
+    assert fmean == pytest.approx(float(np.mean(full_fmap[mask], dtype=np.float64)), rel=1e-6)
+    # a full mask gives the unmasked score
+    everything = np.ones(mask.shape, bool)
+    assert metrics.flip(img, ref, mask=everything)[0] == pytest.approx(metrics.flip(img, ref)[0], rel=1e-5)
+    assert metrics.rmse(img, ref, mask=everything) == metrics.rmse(img, ref)
+
+
+def test_bad_masks_are_rejected():
+    img, ref, mask = _masked_pair()
+    with pytest.raises(ValueError, match="boolean"):
+        metrics.rmse(img, ref, mask=mask.astype(np.int32))
+    with pytest.raises(ValueError, match="shape"):
+        metrics.rmse(img, ref, mask=mask[:-1])
+    with pytest.raises(ValueError, match="no pixel"):
+        metrics.flip(img, ref, mask=np.zeros_like(mask))
+    with pytest.raises(ValueError, match="no pixel"):
+        metrics.compute_metrics(img, ref, ["ciede2000_p95"], mask=np.zeros_like(mask))

@@ -237,3 +237,36 @@ def test_unknown_or_failing_analysis_is_an_error(tmp_path):
     resolved_path.write_text(json.dumps(resolved))
     with pytest.raises(RuntimeError, match="sweep"):
         report.write_report(run_dir)
+
+
+def _stub_render_with_ids(scene, *, threads=None):
+    """The stub, plus an object_id: object 0 covers the left half of the frame."""
+    out = _stub_render(scene, threads=threads)
+    h, w = out.image.shape[:2]
+    ids = np.full((h, w), -1, np.int32)
+    ids[:, : w // 2] = 0
+    return SimpleNamespace(image=out.image, stats=out.stats, object_id=ids)
+
+
+def test_masked_metrics_in_the_table_and_the_pareto_label(tmp_path):
+    path = _experiment(tmp_path)
+    path.write_text(path.read_text().replace("metrics = ", 'mask = { object = "object0" }\nmetrics = '))
+    with pytest.raises(RuntimeError, match="object_id"):  # a mask needs the render's object ids
+        ex.run_experiment(path, results_root=tmp_path / "results0", progress=False, threads=1,
+                          render_fn=_stub_render, report=False)
+    run_dir = ex.run_experiment(path, results_root=tmp_path / "results", progress=False, threads=1,
+                                render_fn=_stub_render_with_ids)
+    table = json.loads((run_dir / "table.json").read_text())
+    assert report.error_metric(table) == "flip_masked"
+    assert report.metric_label(table, "rmse_masked") == "rmse_masked (pixels that see object0)"
+    assert report.metric_label(table, "rmse") == "rmse (whole frame)"
+    # by hand: flat is 0.3 * ramp, exact 0.5 * ramp; the mask is the left 4 of 8 columns
+    ramp = np.linspace(0, 1, 8)
+    flat = next(r for r in table["rows"] if r["variant"] == "gouraud")
+    assert flat["rmse_masked"] == pytest.approx(0.05 * np.sqrt(np.mean(ramp[:4] ** 2)), rel=1e-6)
+    assert flat["rmse"] == pytest.approx(0.05 * np.sqrt(np.mean(ramp ** 2)), rel=1e-6)
+    assert flat["mask_pixels"] == 24
+    page = (run_dir / "report.html").read_text()
+    assert "<th class=\"\">rmse_masked</th>" in page and "<th class=\"\">rmse</th>" in page
+    assert "flip_masked (pixels that see object0) against median render time" in page
+    assert "the other metric columns are over the whole frame" in page

@@ -6,19 +6,23 @@ raylab.render._transmitted_visibility, docs/transparency.md), never printed by t
 - ior equal to the medium's: no interface bends a ray and R = 0, so Snell = Fresnel = blend;
 - depth limit: with max_depth = 0 a transparent pixel is t I_t + (1 - t) background;
 - shadows: visibility is multiplied by (1 - t) per transparent surface the shadow ray crosses;
-- the blend-vs-Snell sweeps use the experiment's own scenes (configs/experiments/transparency.toml).
+- the blend-vs-Snell sweeps run the experiment's own runner on its own variants
+  (configs/experiments/transparency.toml) and read its table: masked RMSE (pixels that see the
+  glass) grows with thickness and curvature; outside the mask both modes see the same backdrop.
 """
 
 from __future__ import annotations
 
 import copy
+import dataclasses
+import json
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from raylab.config import scene_from_dict
-from raylab.experiment import apply_override, load_experiment
+from raylab.experiment import apply_override, load_experiment, run_experiment
 from raylab.render import render
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -164,47 +168,79 @@ def bench():
     return get
 
 
-def _rmse_on(specimen, ref, img):
-    mask = ref.object_id == specimen
-    assert mask.sum() > 20
-    return float(np.sqrt(np.mean((img.image[mask] - ref.image[mask]) ** 2)))
-
-
 def _rmse(ref, img):
     return float(np.sqrt(np.mean((img.image - ref.image) ** 2)))
 
 
-def test_blend_error_grows_with_slab_thickness(bench):
-    ref = bench("blend slab")
-    names = [f"snell slab h={h}" for h in ("0.05", "0.2", "0.5", "1.0")]
-    whole = [_rmse(ref, bench(n)) for n in names]
-    on_slab = [_rmse_on(0, bench("blend slab", **{"objects[0].shape.size": bench_size(n)}), bench(n))
-               for n in names]
+def _variant(specimen, mode):
+    return f"specimen={specimen},mode={mode}"
+
+
+THICKNESS = ("0.05", "0.2", "0.5", "1.0")
+RADII = ("1.0", "0.6", "0.35", "0.2")  # decreasing radius = increasing curvature
+
+
+@pytest.fixture(scope="module")
+def sweep_table(tmp_path_factory):
+    """The experiment's own runner and table, on its thickness and curvature specimens (RMSE only, 1 render)."""
+    exp = load_experiment(EXPERIMENT)
+    wanted = {_variant(f"slab-h{h}", m) for h in THICKNESS for m in ("blend", "snell")}
+    wanted |= {_variant(f"ball-r{r}", m) for r in RADII for m in ("blend", "snell")}
+    assert wanted <= {v.name for v in exp.variants}
+    subset = dataclasses.replace(exp, variants=tuple(v for v in exp.variants if v.name in wanted),
+                                 repeats=1, warmup=0, metrics=("rmse",))
+    run_dir = run_experiment(subset, results_root=tmp_path_factory.mktemp("results"), progress=False,
+                             threads=2, report=False)
+    table = json.loads((run_dir / "table.json").read_text())
+    return run_dir, {r["variant"]: r for r in table["rows"]}
+
+
+def test_blend_error_grows_with_slab_thickness_in_the_experiment_table(sweep_table):
+    _, rows = sweep_table
+    masked = [rows[_variant(f"slab-h{h}", "snell")]["rmse_masked"] for h in THICKNESS]
+    whole = [rows[_variant(f"slab-h{h}", "snell")]["rmse"] for h in THICKNESS]
+    assert np.all(np.diff(masked) > 0), masked
     assert np.all(np.diff(whole) > 0), whole
-    assert np.all(np.diff(on_slab) > 0), on_slab
-    assert whole[0] > 0.01  # even the thinnest window is visibly wrong at its edges
+    assert masked[0] > 0.05  # even the thinnest window is visibly wrong at its edges (TIR in its sides)
+    assert all(rows[_variant(f"slab-h{h}", "blend")]["rmse_masked"] == 0.0 for h in THICKNESS)
 
 
-def bench_size(name):
-    return [1.6, 1.6, float(name.split("h=")[1])]
-
-
-def test_blend_error_grows_with_curvature(bench):
+def test_blend_error_grows_with_curvature_in_the_experiment_table(sweep_table):
     # over the pixels that see the ball (where the blend is used), smaller ball = more curved =
-    # larger error; the whole-frame error also scales with the ball's area (see docs)
-    radii = ("1.0", "0.6", "0.35", "0.2")
-    errors = []
-    for r in radii:
-        ref = bench("blend ball", **{"objects[1].shape.radius": float(r)})
-        errors.append(_rmse_on(1, ref, bench(f"snell ball r={r}")))
-    assert np.all(np.diff(errors) > 0), errors
+    # larger error; the whole-frame error falls instead, only because the ball covers fewer pixels
+    _, rows = sweep_table
+    snell = [rows[_variant(f"ball-r{r}", "snell")] for r in RADII]
+    masked = [r["rmse_masked"] for r in snell]
+    whole = [r["rmse"] for r in snell]
+    pixels = [r["mask_pixels"] for r in snell]
+    assert np.all(np.diff(masked) > 0), masked
+    assert np.all(np.diff(whole) < 0), whole
+    assert np.all(np.diff(pixels) < 0), pixels
+    # outside the mask blend and Snell both see the emissive backdrop straight on: the whole-frame
+    # squared error is the masked one diluted by the pixel count (96 x 96)
+    for r in snell:
+        assert r["rmse"] ** 2 * 96 * 96 == pytest.approx(r["rmse_masked"] ** 2 * r["mask_pixels"], rel=1e-6)
+
+
+def test_masked_rmse_of_the_table_from_the_run_files(sweep_table):
+    # recomputed independently from the stored images and object ids (ball = objects[1] of the scene)
+    run_dir, rows = sweep_table
+    for r in ("0.6", "0.2"):
+        snell, blend = rows[_variant(f"ball-r{r}", "snell")], rows[_variant(f"ball-r{r}", "blend")]
+        img = np.load(run_dir / f"{snell['stem']}.npy").astype(np.float64)
+        ref = np.load(run_dir / f"{blend['stem']}.npy").astype(np.float64)
+        mask = (np.load(run_dir / f"{snell['stem']}.object_id.npy") == 1) | (
+            np.load(run_dir / f"{blend['stem']}.object_id.npy") == 1)
+        assert mask.sum() == snell["mask_pixels"] > 50
+        assert snell["rmse_masked"] == pytest.approx(np.sqrt(np.mean((img[mask] - ref[mask]) ** 2)), rel=1e-9)
 
 
 def test_ior_one_variants_of_the_experiment_are_exact(bench):
-    assert _rmse(bench("blend slab"), bench("snell slab h=0.5 ior=1.0")) < 1e-6
-    assert _rmse(bench("blend ball"), bench("snell ball r=0.6 ior=1.0")) < 1e-6
-    for name in ("snell slab h=0.5 ior=1.33", "snell slab h=0.5", "snell slab h=0.5 ior=2.42"):
-        assert _rmse(bench("blend slab"), bench(name)) > 0.01
+    for specimen in ("slab-h0.5", "ball-r0.6"):
+        blend, snell = (bench(_variant(f"{specimen}-ior1.0", m)) for m in ("blend", "snell"))
+        assert _rmse(blend, snell) < 1e-6
+    for specimen in ("slab-h0.5-ior1.33", "slab-h0.5", "slab-h0.5-ior2.42"):
+        assert _rmse(bench(_variant(specimen, "blend")), bench(_variant(specimen, "snell"))) > 0.01
 
 
 # --------------------------------------------------------------------------------- only when needed
@@ -321,8 +357,8 @@ def test_shadow_through_a_closed_slab_counts_both_faces():
 
 # --------------------------------------------------------------------------------- dispersion
 def test_dispersion_changes_the_image_and_stays_finite(bench):
-    plain = bench("snell ball r=0.6")
-    spread = bench("snell ball r=0.6", **{"objects[1].material.ior": [1.5, 1.52, 1.54]})
+    plain = bench(_variant("ball-r0.6", "snell"))
+    spread = bench(_variant("ball-r0.6", "snell"), **{"objects[1].material.ior": [1.5, 1.52, 1.54]})
     assert np.isfinite(spread.image).all()
     diff = np.abs(spread.image - plain.image)
     assert diff.max() > 0.01

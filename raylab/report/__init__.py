@@ -19,7 +19,7 @@ import numpy as np
 from raylab.report import figures as _figures
 from raylab.report import html as _html
 
-__all__ = ["error_metric", "find_runs", "write_index", "write_report"]
+__all__ = ["error_metric", "find_runs", "metric_label", "write_index", "write_report"]
 
 #: Error metric for the error-against-time plot, in order of preference.
 PREFERRED_ERROR_METRICS = ("flip", "rmse")
@@ -58,14 +58,49 @@ def error_metric(table: dict[str, Any]) -> str | None:
     Returns
     -------
     str or None
-        None when every measured metric is higher-is-better (PSNR only).
+        With an ``experiment.mask`` the masked column of that metric (``flip_masked``...):
+        the mask says where the question lies. None when every measured metric is
+        higher-is-better (PSNR only).
     """
-    measured = list(table.get("metrics", []))
+    measured = list(table.get("masked_metrics") or []) + list(table.get("metrics", []))
+    suffix = _masked_suffix(table)
     for name in PREFERRED_ERROR_METRICS:
-        if name in measured:
-            return name
+        for column in ([name + suffix] if suffix else []) + [name]:
+            if column in measured:
+                return column
     lower = table.get("lower_is_better", {})
     return next((m for m in measured if lower.get(m, True)), None)
+
+
+def _masked_suffix(table: dict[str, Any]) -> str | None:
+    """The masked columns' suffix, None for a run without ``experiment.mask``."""
+    mask = table.get("mask")
+    return str(mask.get("suffix", "_masked")) if isinstance(mask, dict) else None
+
+
+def metric_label(table: dict[str, Any], column: str) -> str:
+    """A metric column's name, saying over which pixels it is taken.
+
+    Parameters
+    ----------
+    table : dict
+        Contents of ``table.json``.
+    column : str
+        A metric column (``rmse``, ``rmse_masked``...).
+
+    Returns
+    -------
+    str
+        ``"rmse_masked (pixels that see ball)"`` (in the variant or its reference), or
+        ``"rmse (whole frame)"`` when the run has a mask, else ``column`` itself.
+    """
+    mask = table.get("mask")
+    if not isinstance(mask, dict):
+        return column
+    if column in (table.get("masked_metrics") or []):
+        names = " or ".join(map(str, mask.get("objects", [])))
+        return f"{column} (pixels that see {names})"
+    return f"{column} (whole frame)"
 
 
 def find_runs(root: str | os.PathLike) -> list[Path]:
@@ -112,7 +147,7 @@ def write_report(run_dir: str | os.PathLike) -> Path:
     provenance = _read_json(run_dir / "provenance.json")
     resolved = _read_json(run_dir / "config.resolved.json")
     rows = table["rows"]
-    metric_names = list(table["metrics"])
+    metric_names = list(table["metrics"]) + list(table.get("masked_metrics") or [])
     name = str(table.get("experiment", run_dir.parent.name))
     question = str(table.get("question", ""))
     reference = table.get("reference")
@@ -145,8 +180,9 @@ def write_report(run_dir: str | os.PathLike) -> Path:
 
     stage_cols = sorted({k for r in rows for k in r if k.startswith("seconds.")})
     ray_cols = sorted({k for r in rows for k in r if k.startswith("rays.")})
-    columns = ["variant", *(["reference"] if per_group else []), *metric_names, "seconds_median", *stage_cols,
-               *ray_cols, "pareto"]
+    extra_cols = ["mask_pixels"] if any("mask_pixels" in r for r in rows) else []
+    columns = ["variant", *(["reference"] if per_group else []), *metric_names, *extra_cols, "seconds_median",
+               *stage_cols, *ray_cols, "pareto"]
     body = [
         [_fmt(r.get(c, "")) for c in columns[:-1]] + ["yes" if front[i] else ""]
         for i, r in enumerate(rows)
@@ -171,11 +207,11 @@ def write_report(run_dir: str | os.PathLike) -> Path:
 
     figure_list: list[tuple[str, str, bytes]] = []
     if err_name:
-        pareto = _figures.pareto_png(names, times, errors, error_label=err_name,
+        pareto = _figures.pareto_png(names, times, errors, error_label=metric_label(table, err_name),
                                      reference=[n for n, r in zip(names, is_ref) if r], title=name)
         output.write_bytes(figures_dir / "pareto.png", pareto)
-        figure_list.append((f"{err_name} against median render time; red: Pareto front", "figures/pareto.png",
-                            pareto))
+        figure_list.append((f"{metric_label(table, err_name)} against median render time; red: Pareto front",
+                            "figures/pareto.png", pareto))
     grid = _figures.image_grid_png(
         names,
         [_figures.read_png(run_dir / f"{r['stem']}.png") for r in rows],
@@ -183,7 +219,7 @@ def write_report(run_dir: str | os.PathLike) -> Path:
         captions=short,
     )
     output.write_bytes(figures_dir / "grid.png", grid)
-    n_fig_cols = 1 + int(per_group) + len(metric_names) + 1
+    n_fig_cols = 1 + int(per_group) + len(metric_names) + len(extra_cols) + 1
     table_fig = _figures.table_png(
         [*columns[:n_fig_cols], "pareto"], [[*row[:n_fig_cols], row[-1]] for row in body], title=name
     )
@@ -218,8 +254,17 @@ def write_report(run_dir: str | os.PathLike) -> Path:
         "[0, 1] as an sRGB display shows them. Error maps: FLIP per pixel, magma colour map, 0 (black) "
         "to 1 (white).",
     ]
+    mask = table.get("mask")
+    if isinstance(mask, dict):
+        objects = ", ".join(map(str, mask.get("objects", [])))
+        notes.append(f"Masked metrics (columns ending in {_masked_suffix(table)}): the same metrics over the "
+                     f"pixels where the variant or its reference sees {objects} (column mask_pixels counts "
+                     "them); the other metric columns are over the whole frame. FLIP's masked score is the "
+                     "mean over the mask of the FLIP map of the full images. Per-pixel object indices are "
+                     "in <variant>.object_id.npy.")
     if err_name:
-        notes.append(f"Pareto front: variants that no other variant beats in both median time and {err_name}.")
+        notes.append(f"Pareto front: variants that no other variant beats in both median time and "
+                     f"{metric_label(table, err_name)}.")
     cards = [
         {"name": r["variant"], "file": f"{r['stem']}.png", "png": png[r["stem"]],
          "error_file": f"{r['stem']}.error.png", "error_png": err_png[r["stem"]], "caption": captions[i]}

@@ -151,8 +151,9 @@ def pareto_png(names: Sequence[str], times, errors, *, error_label: str,
     order = np.argsort(t[front])
     ax.plot(t[front][order], e[front][order], color="tab:red", linewidth=1.2, drawstyle="steps-post", zorder=1)
     many = len(names) > 12
+    label_refs = not many or int(is_ref.sum()) <= 3  # many references (one per group) would pile up at 0
     for i, name in enumerate(names):
-        if front[i] or is_ref[i] or not many:
+        if front[i] or (is_ref[i] and label_refs) or not many:
             ax.annotate(name, (t[i], e[i]), xytext=(4, 4), textcoords="offset points", fontsize=7,
                         parse_math=False)
     # Errors spanning decades: a symmetric-log axis (linear below the smallest positive error,
@@ -169,7 +170,7 @@ def pareto_png(names: Sequence[str], times, errors, *, error_label: str,
         ax.xaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
         ax.xaxis.set_minor_formatter(NullFormatter())
     ax.set_xlabel("time per render, median (s)")
-    ax.set_ylabel(f"{error_label} against the reference (lower is better)", parse_math=False)
+    ax.set_ylabel(f"{error_label}\nagainst the reference (lower is better)", parse_math=False)
     if title:
         ax.set_title(title, parse_math=False)
     ax.grid(True, alpha=0.3)
