@@ -59,7 +59,12 @@ def interleaved(a, b, repeats=9):
 
 
 def peak_memory_4k():
-    """Peak RSS (MiB) of a fresh process rendering scene (a) at 3840x2160, and its seconds."""
+    """Peak RSS (MiB) of a fresh process rendering scene (a) at 3840x2160, and its seconds.
+
+    Read from ``VmHWM`` in ``/proc/self/status`` (the high-water mark of the process's own
+    memory map): ``getrusage``'s ``ru_maxrss`` survives ``exec`` on Linux, so a child forked from
+    this (large) benchmark process would report the parent's size.
+    """
     import subprocess
 
     code = (
@@ -67,7 +72,8 @@ def peak_memory_4k():
         "from raylab.config import load_scene; from raylab.render import render\n"
         "s = load_scene(%r); s = replace(s, camera=replace(s.camera, width=3840, height=2160))\n"
         "t = time.perf_counter(); render(s); t = time.perf_counter() - t\n"
-        "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, t)\n"
+        "hwm = [l for l in open('/proc/self/status') if l.startswith('VmHWM')][0].split()[1]\n"
+        "print(int(hwm) / 1024, t)\n"
     ) % (str(ROOT), str(ROOT / "benchmarks/scenes/direct.toml"))
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
     return {"peak_rss_mib": float(out[0]), "seconds": float(out[1])}
