@@ -108,8 +108,9 @@ def measure_scaling(base):
     from dataclasses import replace
 
     out = {}
-    t = {f"{n} threads": median(lambda n=n: render(base.with_render(threads=n))) for n in (1, 2)}
-    out["threads"] = {"seconds": t, "ratio": t["1 threads"] / t["2 threads"]}
+    one, two = interleaved(lambda: render(base.with_render(threads=1)), lambda: render(base.with_render(threads=2)))
+    t = {"1 threads": one, "2 threads": two}
+    out["threads"] = {"seconds": t, "ratio": one / two}
     sizes = (256, 512, 1024, 2048)
     t = {f"{n}x{n}": median(lambda n=n: render(replace(base, camera=replace(base.camera, width=n, height=n))), 3)
          for n in sizes}

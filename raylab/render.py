@@ -42,6 +42,11 @@ from raylab.trace import OFFSET_GAMMA, Tracer, error_bound, offset_origins
 
 __all__ = ["Render", "SceneGeometry", "render", "resolve_lights"]
 
+#: Bands per worker thread when the band height is automatic: enough to even out bands that
+#: see more of the scene than others (measured on scene (a) at 512x512: 2 -> 1.4-1.7x two
+#: threads over one, 4 -> 1.6-1.8x).
+BANDS_PER_WORKER = 4
+
 
 @dataclass
 class Render:
@@ -545,8 +550,8 @@ def render(scene, *, threads=None, backend=None, geometry=None, record_rays=None
     object_id = np.full((cam.height, cam.width), -1, dtype=np.int32)
     band = options.band_rows or (1 << 17) // (cam.width * cam.spp)
     workers = frame.tracer.threads
-    if workers > 1 and not options.band_rows:  # at least two bands per worker
-        band = min(band, -(-cam.height // (2 * workers)))
+    if workers > 1 and not options.band_rows:  # at least BANDS_PER_WORKER bands per worker
+        band = min(band, -(-cam.height // (BANDS_PER_WORKER * workers)))
     band = max(4, band - band % 4)  # whole 4x4 packet tiles
     bands = [slice(row, min(row + band, cam.height)) for row in range(0, cam.height, band)]
 
