@@ -27,6 +27,17 @@ def _check_output_dir(path: Path, flag: str) -> None:
         raise UserError(f"{flag} {path}: folder {parent} is not writable")
 
 
+def non_negative_int(text: str) -> int:
+    """argparse type: an integer >= 0 (thread counts: 0 means every core)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {value}")
+    return value
+
+
 def _render_command(args) -> int:
     from raylab.config import load_scene
     from raylab.output import write_json, write_npy, write_png
@@ -89,7 +100,8 @@ def build_parser() -> argparse.ArgumentParser:
                        "and OUT.json (rays per kind, hits, seconds per stage, the plan).")
     p.add_argument("scene", help="scene config (TOML)")
     p.add_argument("-o", "--output", required=True, help="output PNG path")
-    p.add_argument("--threads", type=int, default=None, help="threads for ray casting (default: render.threads, 0 = all cores)")
+    p.add_argument("--threads", type=non_negative_int, default=None,
+                   help="threads for ray casting and shading (default: render.threads, 0 = all cores)")
     p.add_argument("--backend", choices=("auto", "packets", "embreex"), default=None,
                    help="ray casting backend (default: render.backend)")
     p.add_argument("--no-shadows", action="store_true", help="OpenGL-faithful: no shadow rays")

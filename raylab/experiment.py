@@ -92,7 +92,7 @@ import numpy as np
 
 import raylab
 from raylab import metrics as _metrics
-from raylab.errors import ConfigError
+from raylab.errors import ConfigError, UserError
 
 __all__ = [
     "ANALYSES",
@@ -1255,7 +1255,12 @@ def run_experiment(
     resolved = experiment.resolved(threads)
     config_sha = config_hash(resolved)
     run_dir = Path(results_root) / experiment.name / config_sha[:12]
-    run_dir.mkdir(parents=True, exist_ok=True)
+    try:
+        run_dir.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:  # a file in the way, no permission: the user's to fix, one line
+        raise UserError(f"--results {results_root}: cannot create {run_dir}: {exc.strerror}") from None
+    if not os.access(run_dir, os.W_OK | os.X_OK):
+        raise UserError(f"--results {results_root}: {run_dir} is not writable")
 
     hash_file = run_dir / "config.sha256"
     if hash_file.exists():
@@ -1336,6 +1341,17 @@ def default_experiment_paths() -> list[Path]:
 # --------------------------------------------------------------------------- CLI glue
 
 
+def _positive_int(text: str) -> int:
+    """argparse type: an integer >= 1."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {value}")
+    return value
+
+
 def add_run_arguments(parser: argparse.ArgumentParser) -> None:
     """Add the options of ``raylab run`` to ``parser``."""
     parser.add_argument("experiments", nargs="*", metavar="EXPERIMENT.toml",
@@ -1344,7 +1360,7 @@ def add_run_arguments(parser: argparse.ArgumentParser) -> None:
                         help="publication resolution: camera width and height times the experiment's full_scale")
     parser.add_argument("--results", default="results", metavar="DIR",
                         help="results root; each run goes to DIR/<experiment>/<run_id>/ (default: results)")
-    parser.add_argument("--threads", type=int, default=None, metavar="N",
+    parser.add_argument("--threads", type=_positive_int, default=None, metavar="N",
                         help="render threads (default: number of cores)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     parser.add_argument("--no-report", action="store_true", help="do not write report.html at the end")

@@ -3,6 +3,7 @@
 import argparse
 import json
 import textwrap
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -594,3 +595,17 @@ def test_mask_needs_the_object_in_view(tmp_path):
     path = _write(tmp_path, body, repeats=1, extra='mask = { object = "ball" }')
     with pytest.raises(ConfigError, match="no pixel"):
         ex.run_experiment(path, results_root=tmp_path / "results", progress=False, threads=1, report=False)
+
+
+def test_results_folder_that_cannot_be_created_is_one_line_exit_2(tmp_path, capsys):
+    """A file where the results folder should be: one line on stderr, exit 2, no traceback."""
+    from raylab.cli import main
+
+    blocker = tmp_path / "results"
+    blocker.write_text("not a folder")
+    exp = Path(__file__).resolve().parent / "data" / "example_tiny.toml"
+    code = main(["run", str(exp), "--results", str(blocker / "sub"), "--no-progress", "--no-report"])
+    err = capsys.readouterr().err
+    assert code == 2
+    assert len(err.strip().splitlines()) == 1 and "--results" in err and "Traceback" not in err
+    assert blocker.read_text() == "not a folder"
