@@ -86,21 +86,22 @@ def phong_normals(vertex_normals, faces, local_face, u, v, face_normals, out):
 
 
 @numba.njit(**_JIT)
-def shadow_rays(points, ng, error, light, light_short, gamma, origins, directions, tfar):
-    """Shadow rays toward a positional light (float32 out, ready for Embree).
+def shadow_rays(points, ng, error, index, light, light_short, gamma, origins, directions, tfar):
+    """Shadow rays toward a positional light from the points ``index`` (float32 out, for Embree).
 
     origin = p + sign(ng·(L − p)) · error · ng; direction = L − origin;
     tfar = 1 − short / |direction| with short = γ (‖L‖∞ + ‖origin‖∞), 0 when |direction| <= short.
     """
-    for i in range(points.shape[0]):
+    for i in range(index.shape[0]):
+        j = index[i]
         s = 0.0
         for k in range(3):
-            s += (light[k] - points[i, k]) * ng[i, k]
+            s += (light[k] - points[j, k]) * ng[j, k]
         side = 1.0 if s >= 0.0 else -1.0
         mag = 0.0
         dd = 0.0
         for k in range(3):
-            o = points[i, k] + side * error[i] * ng[i, k]
+            o = points[j, k] + side * error[j] * ng[j, k]
             d = light[k] - o
             origins[i, k] = o
             directions[i, k] = d

@@ -282,7 +282,8 @@ class _Frame:
 # Lighting at points
 # ---------------------------------------------------------------------------------------
 def _light_terms(frame, obj, side, points, normals, wo, li):
-    """One light's (ambient, diffuse + specular) terms at points, float64 (n, 3) each.
+    """One light's (ambient, diffuse + specular) terms at points, (n, 3) each, in the shading
+    precision (``render.precision``); the sums over lights are float64.
 
     ``render.kernels = "compiled"`` runs the numba kernel (``shading.kernels``), tested equal
     to the numpy model functions (``shading.opengl.light_terms``) that ``"numpy"`` runs.
@@ -292,12 +293,11 @@ def _light_terms(frame, obj, side, points, normals, wo, li):
     if frame.scene.render.kernels == "compiled":
         from raylab.shading.kernels import light_terms_compiled
 
-        amb, direct = light_terms_compiled(*args, **obj.methods)
-        return amb.astype(np.float64, copy=False), direct.astype(np.float64, copy=False)
+        return light_terms_compiled(*args, **obj.methods)  # in the shading precision
     from raylab.shading.opengl import light_terms
 
     amb, dif, spe = light_terms(*args, **obj.methods)
-    return amb.astype(np.float64), (dif + spe).astype(np.float64)
+    return amb, dif + spe
 
 
 def _base_colour(frame, obj, side):
@@ -349,8 +349,8 @@ def _cached_lighting_locked(frame, obj, side, kind, needed):
     return base, direct
 
 
-def _shadow_visibility(frame, points, ng, error, light):
-    """Visibility in [0, 1] of ``light`` from each point (1: unoccluded).
+def _shadow_visibility(frame, points, ng, error, light, index):
+    """Visibility in [0, 1] of ``light`` from the points ``index`` (1: unoccluded), (m,).
 
     Opaque occluders block the light; each transparent surface crossed (t < 1) scales it by
     ``1 − t``, so a closed glass object passes ``(1 − t)²`` (entering and leaving), the same rule
@@ -360,14 +360,16 @@ def _shadow_visibility(frame, points, ng, error, light):
     """
     position = np.asarray(light.position[:3], dtype=np.float64)
     if light.position[3] == 0.0:
+        points, ng, error = points[index], ng[index], error[index]
         directions = np.broadcast_to(_unit(position), points.shape)
         origins = offset_origins(points, ng, directions, error)
         tfar = np.full(points.shape[0], np.inf)
     else:  # compiled: origins pushed past the error bound, stopping short of the light
-        n = points.shape[0]
+        n = index.shape[0]
         origins, directions, tfar = np.empty((n, 3)), np.empty((n, 3), np.float32), np.empty(n, np.float32)
         kernels.shadow_rays(np.ascontiguousarray(points), np.ascontiguousarray(ng), np.ascontiguousarray(error),
-                            position, float(np.max(np.abs(position))), OFFSET_GAMMA, origins, directions, tfar)
+                            np.asarray(index, dtype=np.int64), position, float(np.max(np.abs(position))),
+                            OFFSET_GAMMA, origins, directions, tfar)
     if not frame.plan.transparent_objects:
         return np.where(frame.tracer.occluded(origins, directions, tfar=tfar, kind="shadow",
                                               threads=frame.ray_threads), 0.0, 1.0)
@@ -476,9 +478,10 @@ def _shade_object(frame, obj, side, hits, directions, sel):
             frame.shadow_tested[li] += need.size
             if need.size:
                 with frame.timer("shadow"):
-                    vis = _shadow_visibility(frame, p[need], ng[need], error[need], frame.lights[li])
-                d = d.copy()
-                d[need] *= vis[:, None]
+                    vis = _shadow_visibility(frame, p, ng, error, frame.lights[li], need)
+                full = np.ones(d.shape[0], dtype=d.dtype)
+                full[need] = vis
+                d = d * full[:, None]
                 frame.lit_hits[li] += int(np.count_nonzero(vis > 0))
         else:
             frame.lit_hits[li] += int(np.count_nonzero(vectors.any_positive(d)))

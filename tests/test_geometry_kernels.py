@@ -42,8 +42,14 @@ def test_shadow_ray_kernel_matches_offset_origins():
     short = OFFSET_GAMMA * (np.abs(light).max() + np.abs(want_o).max(axis=1))
     want_t = np.where(dist > short, 1 - short / np.where(dist > 0, dist, 1), 0.0)
     o, d, t = np.empty((1000, 3)), np.empty((1000, 3), np.float32), np.empty(1000, np.float32)
-    kernels.shadow_rays(p, ng, err, light, float(np.abs(light).max()), OFFSET_GAMMA, o, d, t)
+    kernels.shadow_rays(p, ng, err, np.arange(1000), light, float(np.abs(light).max()), OFFSET_GAMMA, o, d, t)
     np.testing.assert_allclose(o, want_o, rtol=1e-15)
     np.testing.assert_allclose(d, want_d.astype(np.float32), rtol=1e-6)
     np.testing.assert_allclose(t, want_t.astype(np.float32), rtol=1e-7)
     assert t[0] == 0.0
+    # a subset by index gives the same rows
+    sub = np.array([5, 900, 17])
+    o2, d2, t2 = np.empty((3, 3)), np.empty((3, 3), np.float32), np.empty(3, np.float32)
+    kernels.shadow_rays(p, ng, err, sub, light, float(np.abs(light).max()), OFFSET_GAMMA, o2, d2, t2)
+    np.testing.assert_array_equal(o2, o[sub])
+    np.testing.assert_array_equal(t2, t[sub])
