@@ -370,10 +370,16 @@ def _shadow_visibility(frame, points, ng, error, light, index):
         kernels.shadow_rays(np.ascontiguousarray(points), np.ascontiguousarray(ng), np.ascontiguousarray(error),
                             np.asarray(index, dtype=np.int64), position, float(np.max(np.abs(position))),
                             OFFSET_GAMMA, origins, directions, tfar)
+    occluded = frame.tracer.occluded(origins, directions, tfar=tfar, kind="shadow", threads=frame.ray_threads)
     if not frame.plan.transparent_objects:
-        return np.where(frame.tracer.occluded(origins, directions, tfar=tfar, kind="shadow",
-                                              threads=frame.ray_threads), 0.0, 1.0)
-    return _transmitted_visibility(frame, origins, directions, tfar)
+        return np.where(occluded, 0.0, 1.0)
+    # only segments that meet something are walked surface by surface (an any-hit query first)
+    vis = np.ones(occluded.shape[0])
+    blocked = np.flatnonzero(occluded)
+    if blocked.size:
+        vis[blocked] = _transmitted_visibility(frame, origins[blocked], directions[blocked],
+                                               np.asarray(tfar)[blocked])
+    return vis
 
 
 def _transmitted_visibility(frame, origins, directions, tfar):
