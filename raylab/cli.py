@@ -27,15 +27,19 @@ def _check_output_dir(path: Path, flag: str) -> None:
         raise UserError(f"{flag} {path}: folder {parent} is not writable")
 
 
-def non_negative_int(text: str) -> int:
-    """argparse type: an integer >= 0 (thread counts: 0 means every core)."""
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {value}")
-    return value
+def int_at_least(minimum: int):
+    """argparse type: an integer >= ``minimum`` (thread counts)."""
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected an integer >= {minimum}, got {text!r}") from None
+        if value < minimum:
+            raise argparse.ArgumentTypeError(f"expected an integer >= {minimum}, got {value}")
+        return value
+
+    return parse
 
 
 def _render_command(args) -> int:
@@ -100,7 +104,7 @@ def build_parser() -> argparse.ArgumentParser:
                        "and OUT.json (rays per kind, hits, seconds per stage, the plan).")
     p.add_argument("scene", help="scene config (TOML)")
     p.add_argument("-o", "--output", required=True, help="output PNG path")
-    p.add_argument("--threads", type=non_negative_int, default=None,
+    p.add_argument("--threads", type=int_at_least(0), default=None,
                    help="threads for ray casting and shading (default: render.threads, 0 = all cores)")
     p.add_argument("--backend", choices=("auto", "packets", "embreex"), default=None,
                    help="ray casting backend (default: render.backend)")

@@ -1341,17 +1341,6 @@ def default_experiment_paths() -> list[Path]:
 # --------------------------------------------------------------------------- CLI glue
 
 
-def _positive_int(text: str) -> int:
-    """argparse type: an integer >= 1."""
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {value}")
-    return value
-
-
 def add_run_arguments(parser: argparse.ArgumentParser) -> None:
     """Add the options of ``raylab run`` to ``parser``."""
     parser.add_argument("experiments", nargs="*", metavar="EXPERIMENT.toml",
@@ -1360,7 +1349,9 @@ def add_run_arguments(parser: argparse.ArgumentParser) -> None:
                         help="publication resolution: camera width and height times the experiment's full_scale")
     parser.add_argument("--results", default="results", metavar="DIR",
                         help="results root; each run goes to DIR/<experiment>/<run_id>/ (default: results)")
-    parser.add_argument("--threads", type=_positive_int, default=None, metavar="N",
+    from raylab.cli import int_at_least
+
+    parser.add_argument("--threads", type=int_at_least(1), default=None, metavar="N",
                         help="render threads (default: number of cores)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     parser.add_argument("--no-report", action="store_true", help="do not write report.html at the end")

@@ -105,7 +105,6 @@ def resolve_lights(scene):
 
 @dataclass
 class _Object:
-    index: int
     vertices: np.ndarray  # world (V, 3)
     faces: np.ndarray  # (F, 3) local vertex indices
     vertex_normals: np.ndarray  # world unit (V, 3)
@@ -204,11 +203,10 @@ class _Frame:
         with self.timer("setup"):
             self.objects = []
             model = scene.light_model
-            for i, (obj, world) in enumerate(zip(scene.objects, geometry.meshes)):
+            for obj, world in zip(scene.objects, geometry.meshes):
                 front, back = obj.material, obj.back_material
                 self.objects.append(
                     _Object(
-                        index=i,
                         vertices=world.vertices,
                         faces=world.faces,
                         vertex_normals=world.vertex_normals,
@@ -227,6 +225,11 @@ class _Frame:
                         ior=(front.ior, back.ior),
                     )
                 )
+            # per object and side (front, back): transparency t and the index of refraction per RGB
+            self.transparency = np.array([o.transparency for o in self.objects], dtype=np.float64).reshape(-1, 2)
+            self.ior_rgb = np.array(
+                [[np.broadcast_to(np.asarray(ior, dtype=np.float64), (3,)) for ior in o.ior] for o in self.objects]
+            ).reshape(-1, 2, 3)
             self.tracer = geometry.tracer
             self.tracer.rays = {}
             self.tracer.recording = record_rays
@@ -413,10 +416,8 @@ def _transmitted_visibility(frame, origins, directions, tfar):
 
 def _hit_transparency(frame, hits, directions, idx):
     """Transparency t of the material on the side each hit ``idx`` sees (1 = opaque)."""
-    geom = hits.geom[idx]
-    back = np.einsum("ij,ij->i", directions[idx], hits.ng[idx]) > 0
-    table = np.array([o.transparency for o in frame.objects]).reshape(-1, 2)
-    return table[geom, back.astype(np.int64)]
+    back = vectors.dot(directions[idx], hits.ng[idx]) > 0
+    return frame.transparency[hits.geom[idx], back.astype(np.int64)]
 
 
 # ---------------------------------------------------------------------------------------

@@ -35,19 +35,13 @@ __all__ = ["transmitted"]
 
 def _ior_table(frame, channel):
     """(objects, 2 sides) index of refraction for ``channel`` (None: the first/only value)."""
-    rows = []
-    for obj in frame.objects:
-        row = []
-        for ior in obj.ior:
-            values = np.atleast_1d(np.asarray(ior, dtype=np.float64))
-            row.append(values[channel if (channel is not None and values.size == 3) else 0])
-        rows.append(row)
-    return np.asarray(rows, dtype=np.float64)
+    return frame.ior_rgb[:, :, 0 if channel is None else channel]
 
 
 def _dispersive(frame, geom):
-    return any(np.atleast_1d(np.asarray(i)).size == 3 and len(set(np.atleast_1d(i))) > 1
-               for g in np.unique(geom) for i in frame.objects[g].ior)
+    """Whether any object hit has an index that differs between RGB channels."""
+    rgb = frame.ior_rgb[np.unique(geom)]
+    return bool(np.any(rgb != rgb[..., :1]))
 
 
 def _continue(frame, origins_p, ng, error, directions, kind, depth, channel, media):
