@@ -27,6 +27,7 @@ import copy
 import math
 import threading
 import time
+from collections import OrderedDict
 from concurrent.futures import ThreadPoolExecutor
 from contextlib import contextmanager
 from dataclasses import dataclass, field, replace
@@ -40,7 +41,7 @@ from raylab.scene.camera import camera_rays
 from raylab.shading.interpolation import exact_surface_points
 from raylab.trace import OFFSET_GAMMA, Tracer, error_bound, offset_origins
 
-__all__ = ["Render", "SceneGeometry", "render", "resolve_lights"]
+__all__ = ["GEOMETRY_CACHE_SIZE", "Render", "SceneGeometry", "clear_geometry_cache", "render", "resolve_lights"]
 
 #: Bands per worker thread when the band height is automatic: enough to even out bands that
 #: see more of the scene than others (measured on scene (a) at 512x512: 2 -> 1.4-1.7x two
@@ -190,6 +191,42 @@ class SceneGeometry:
 
 def _geometry_key(scene):
     return tuple((id(o.shape), o.world_from_object.tobytes()) for o in scene.objects)
+
+
+#: How many scene geometries :func:`render` keeps between calls (least recently used dropped
+#: first). Rendering the same objects again — timing repeats, an experiment's warm-up and
+#: timed renders, a material or light sweep — then reuses the Embree scene instead of
+#: building it again; ``stats["geometry"]`` says which happened and what the build cost.
+GEOMETRY_CACHE_SIZE = 2
+_geometry_cache: OrderedDict = OrderedDict()  # key -> (SceneGeometry, the shapes it was built from)
+_geometry_cache_lock = threading.Lock()
+
+
+def _cached_geometry(scene, threads, backend):
+    """``(SceneGeometry, cached)`` for ``scene``'s objects, from the cache or built and cached.
+
+    The key is each object's shape identity and transform, plus the threads and the backend; an
+    entry keeps its shapes alive, so an identity in the key cannot be reused by another shape.
+    """
+    key = (_geometry_key(scene), threads, backend)
+    with _geometry_cache_lock:
+        entry = _geometry_cache.pop(key, None)
+        if entry is not None:
+            _geometry_cache[key] = entry
+            return entry[0], True
+    geometry = SceneGeometry(scene, threads=threads, backend=backend)
+    with _geometry_cache_lock:
+        _geometry_cache[key] = (geometry, tuple(o.shape for o in scene.objects))
+        while len(_geometry_cache) > GEOMETRY_CACHE_SIZE:
+            _geometry_cache.popitem(last=False)[1][0].close()
+    return geometry, False
+
+
+def clear_geometry_cache() -> None:
+    """Release every Embree scene :func:`render` keeps between calls."""
+    with _geometry_cache_lock:
+        while _geometry_cache:
+            _geometry_cache.popitem()[1][0].close()
 
 
 class _Frame:
@@ -537,7 +574,10 @@ def render(scene, *, threads=None, backend=None, geometry=None, record_rays=None
     ``geometry``: a :class:`SceneGeometry` of the same objects, to reuse its Embree scene
     (then ``threads`` and ``backend`` are the geometry's); ``record_rays``: a list that receives
     every ray batch cast (see ``Tracer.recording``); ``keep_tracer``: keep the Embree scene open in
-    ``Render.tracer`` (benchmarks re-cast the recorded rays).
+    ``Render.tracer`` (benchmarks re-cast the recorded rays; that scene is built for this call
+    and never cached). Without ``geometry``, the Embree scene of the same objects (same shapes,
+    transforms, threads and backend) is reused from the last ``GEOMETRY_CACHE_SIZE`` renders;
+    ``stats["geometry"]`` says whether it was built or reused, and the build seconds.
     """
     start = time.perf_counter()
     options = scene.render
@@ -545,13 +585,18 @@ def render(scene, *, threads=None, backend=None, geometry=None, record_rays=None
     import numba
 
     numba.set_num_threads(min(threads or numba.config.NUMBA_NUM_THREADS, numba.config.NUMBA_NUM_THREADS))
-    owned = geometry is None
+    given_geometry = geometry
+    owned = geometry is None and keep_tracer  # the caller closes a kept tracer: never a cached one
     build_start = time.perf_counter()
+    cached = False
     if owned:
         geometry = SceneGeometry(scene, threads=threads, backend=backend or options.backend)
+    elif geometry is None:
+        geometry, cached = _cached_geometry(scene, threads, backend or options.backend)
     elif geometry.key != _geometry_key(scene):
         raise ValueError("render(geometry=...) was built for other objects or transforms")
     build_seconds = time.perf_counter() - build_start
+    geometry_built = owned or (given_geometry is None and not cached)
     frame = _Frame(scene, geometry, record_rays)
     frame.timer.seconds["setup"] = frame.timer.seconds.get("setup", 0.0) + build_seconds
     cam = scene.camera
@@ -591,8 +636,6 @@ def render(scene, *, threads=None, backend=None, geometry=None, record_rays=None
             for ctx in pool.map(work, bands):
                 frame.merge(ctx)
     frame.tracer.recording = None
-    if owned and not keep_tracer:
-        geometry.close()
     seconds = dict(frame.timer.seconds)  # stage sums over worker threads (thread-seconds)
     seconds["total"] = time.perf_counter() - start  # wall clock
     rays = {"primary": 0, "shadow": 0, "transmission": 0, "refraction": 0, "reflection": 0}
@@ -612,6 +655,10 @@ def render(scene, *, threads=None, backend=None, geometry=None, record_rays=None
             for i, lp in enumerate(frame.plan.lights)
         ],
         "seconds": seconds,
+        # "built": the Embree scene was built for this frame (its seconds are in "setup");
+        # "cached": reused from an earlier render of the same objects; "given": render(geometry=...)
+        "geometry": {"source": "cached" if cached else ("built" if geometry_built else "given"),
+                     "build_seconds": build_seconds if geometry_built else 0.0},
         "plan": frame.plan.as_dict(),
     }
     if not math.isfinite(float(np.max(image, initial=0.0))):

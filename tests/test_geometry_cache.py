@@ -1,0 +1,88 @@
+"""The geometry cache of ``render``: the Embree scene of the same objects is reused, never a stale one."""
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from raylab import render as render_module
+from raylab.config import scene_from_dict
+from raylab.render import SceneGeometry, clear_geometry_cache, render
+
+
+def _scene(x=0.0):
+    return scene_from_dict({
+        "camera": {"position": [0.0, 0.5, 3.0], "look_at": [0.0, 0.0, 0.0], "width": 32, "height": 24},
+        "lights": [{"position": [1.0, 3.0, 2.0, 1.0]}],
+        "objects": [
+            {"name": "ball", "shape": {"type": "sphere", "subdivisions": 3}, "translate": [x, 0.0, 0.0],
+             "material": "gold", "shading": "phong"},
+            {"name": "floor", "shape": {"type": "plane", "size": [6.0, 6.0]}, "translate": [0.0, -1.0, 0.0]},
+        ],
+    }, source="t")
+
+
+@pytest.fixture(autouse=True)
+def _empty_cache():
+    clear_geometry_cache()
+    yield
+    clear_geometry_cache()
+
+
+def test_second_render_reuses_the_geometry_and_gives_the_same_frame():
+    scene = _scene()
+    first, second = render(scene, threads=1), render(scene, threads=1)
+    assert first.stats["geometry"]["source"] == "built"
+    assert first.stats["geometry"]["build_seconds"] > 0
+    assert second.stats["geometry"] == {"source": "cached", "build_seconds": 0.0}
+    np.testing.assert_array_equal(second.image, first.image)
+    np.testing.assert_array_equal(second.depth, first.depth)
+    assert second.stats["rays"] == first.stats["rays"]
+
+
+def test_a_moved_object_or_other_threads_or_backend_builds_again():
+    scene = _scene()
+    render(scene, threads=1)
+    moved = render(_scene(x=0.3), threads=1)
+    assert moved.stats["geometry"]["source"] == "built"
+    # the moved ball is seen elsewhere: a stale cached scene would give the first frame's depth
+    assert not np.array_equal(moved.depth, render(scene, threads=1).depth)
+    assert render(scene, threads=2).stats["geometry"]["source"] == "built"
+    assert render(scene, threads=1, backend="embreex").stats["geometry"]["source"] == "built"
+
+
+def test_a_material_change_keeps_the_geometry():
+    scene = _scene()
+    render(scene, threads=1)
+    ball = scene.objects[0]
+    red = replace(scene, objects=(replace(ball, material=replace(ball.material, diffuse=(1.0, 0.0, 0.0))),)
+                  + scene.objects[1:])
+    assert render(red, threads=1).stats["geometry"]["source"] == "cached"
+
+
+def test_the_cache_holds_at_most_its_size_and_drops_the_oldest():
+    scenes = [_scene(x=0.1 * k) for k in range(render_module.GEOMETRY_CACHE_SIZE + 1)]
+    for scene in scenes:
+        render(scene, threads=1)
+    assert len(render_module._geometry_cache) == render_module.GEOMETRY_CACHE_SIZE
+    assert render(scenes[-1], threads=1).stats["geometry"]["source"] == "cached"
+    assert render(scenes[0], threads=1).stats["geometry"]["source"] == "built"  # the oldest was dropped
+
+
+def test_a_kept_tracer_is_the_callers_and_never_cached():
+    scene = _scene()
+    kept = render(scene, threads=1, keep_tracer=True)
+    assert kept.stats["geometry"]["source"] == "built"
+    kept.tracer.close()  # the caller's to close: the next render must not find it closed
+    again = render(scene, threads=1)
+    assert again.stats["geometry"]["source"] == "built"
+    np.testing.assert_array_equal(again.image, kept.image)
+
+
+def test_given_geometry_is_reported_as_given():
+    scene = _scene()
+    geometry = SceneGeometry(scene, threads=1)
+    try:
+        assert render(scene, geometry=geometry).stats["geometry"] == {"source": "given", "build_seconds": 0.0}
+    finally:
+        geometry.close()
