@@ -321,39 +321,53 @@ class _Frame:
 # ---------------------------------------------------------------------------------------
 # Lighting at points
 # ---------------------------------------------------------------------------------------
-def _light_terms(frame, obj, side, points, normals, wo, li):
-    """One light's (ambient, diffuse + specular) terms at points, (n, 3) each, in the shading
-    precision (``render.precision``); the sums over lights are float64.
-
-    ``render.kernels = "compiled"`` runs the numba kernel (``shading.kernels``), tested equal
-    to the numpy model functions (``shading.opengl.light_terms``) that ``"numpy"`` runs.
-    """
-    dt = frame.dtype
-    args = (points.astype(dt), normals.astype(dt), np.asarray(wo, dtype=dt), frame.lights[li], obj.materials[side])
-    if frame.scene.render.kernels == "compiled":
-        from raylab.shading.kernels import light_terms_compiled
-
-        return light_terms_compiled(*args, **obj.methods)  # in the shading precision
-    from raylab.shading.opengl import light_terms
-
-    amb, dif, spe = light_terms(*args, **obj.methods)
-    return amb, dif + spe
-
-
 def _base_colour(frame, obj, side):
     mat = obj.materials[side]
     return np.asarray(mat.emission[:3]) + frame.model_ambient * np.asarray(mat.ambient[:3])
 
 
-def _lighting(frame, obj, side, points, normals, wo):
-    """Unshadowed lighting at points: (base (n,3), [direct_l (n,3) per active light])."""
-    base = np.broadcast_to(_base_colour(frame, obj, side), points.shape).copy()
-    direct = []
-    for li in frame.active:
-        amb, d = _light_terms(frame, obj, side, points, normals, wo, li)
+def _lighting(frame, obj, side, points, normals, wo, *, rows=None, normal_sign=1.0, wo_from_rays=False):
+    """Unshadowed lighting at ``points[rows]`` (all points by default), every active light.
+
+    ``normals`` (m, 3): unit normals of the points lit, used as ``normal_sign · normals``;
+    ``wo``: (3,) or one row per point, indexed like ``points``; with ``wo_from_rays`` it holds
+    ray directions and the viewer direction is ``−unit(direction)``.
+
+    Returns ``(base, direct, lit)``: ``base`` (m, 3) float64, the emission, the scene ambient
+    and every light's ambient term; ``direct`` (L, m, 3) each light's diffuse + specular term in
+    the shading precision (``render.precision``); ``lit`` (L, m) where a channel of ``direct``
+    is > 0 (where a shadow ray can change the colour).
+
+    ``render.kernels = "compiled"`` runs the numba kernel (``shading.kernels.lighting_compiled``),
+    tested equal to the numpy model functions (``shading.opengl.light_terms``) that ``"numpy"``
+    runs here light by light.
+    """
+    lights = [frame.lights[li] for li in frame.active]
+    material = obj.materials[side]
+    base_colour = _base_colour(frame, obj, side)
+    if frame.scene.render.kernels == "compiled":
+        from raylab.shading.kernels import lighting_compiled
+
+        return lighting_compiled(points, normals, wo, lights, material, base_colour, dtype=frame.dtype, rows=rows,
+                                 normal_sign=normal_sign, wo_from_rays=wo_from_rays, **obj.methods)
+    from raylab.shading.opengl import light_terms
+
+    wo = np.asarray(wo, dtype=np.float64)
+    if rows is not None:
+        points = points[rows]
+        wo = wo[rows] if wo.ndim == 2 else wo
+    if wo_from_rays:
+        wo = -_unit(wo)
+    dt = frame.dtype
+    p, n = points.astype(dt), (normal_sign * normals).astype(dt)
+    wo = np.broadcast_to(wo, p.shape).astype(dt)
+    base = np.broadcast_to(base_colour, p.shape).copy()
+    direct = np.empty((len(lights),) + p.shape, dtype=dt)
+    for k, light in enumerate(lights):
+        amb, dif, spe = light_terms(p, n, wo, light, material, **obj.methods)
         base += amb
-        direct.append(d)
-    return base, direct
+        direct[k] = dif + spe
+    return base, direct, vectors.any_positive(direct)
 
 
 def _cached_lighting(frame, obj, side, kind, needed):
@@ -381,10 +395,9 @@ def _cached_lighting_locked(frame, obj, side, kind, needed):
         else:
             points = obj.vertices[obj.faces[todo]].mean(axis=1)
             normals = sign * obj.face_normals[todo]
-        b, d = _lighting(frame, obj, side, points, normals, frame.viewer(points))
+        b, d, _ = _lighting(frame, obj, side, points, normals, frame.viewer(points))
         base[todo] = b
-        for k, dk in enumerate(d):
-            direct[k, todo] = dk
+        direct[:, todo] = d
         done[todo] = True
     return base, direct
 
@@ -460,12 +473,11 @@ def _hit_transparency(frame, hits, directions, idx):
 # ---------------------------------------------------------------------------------------
 # Shading hits
 # ---------------------------------------------------------------------------------------
-def _shade(frame, hits, directions, idx):
-    """Surface colour I_t (clamped lighting) of hits ``idx``: (m, 3) float64."""
-    out = np.zeros((idx.size, 3))
+def _shade(frame, hits, directions, idx, out):
+    """Surface colour I_t (clamped lighting) of hits ``idx``, written to ``out[idx]`` (float64)."""
     geom = hits.geom[idx]
-    back_facing = vectors.dot(directions[idx], hits.ng[idx]) > 0
     two_side = frame.scene.light_model.two_side
+    back_facing = vectors.dot(directions[idx], hits.ng[idx]) > 0 if two_side else None
     for oi in np.flatnonzero(np.bincount(geom, minlength=len(frame.objects))):
         obj = frame.objects[oi]
         in_obj = geom == oi
@@ -477,60 +489,72 @@ def _shade(frame, hits, directions, idx):
             else:
                 continue
             if sel.size:
-                out[sel] = _shade_object(frame, obj, side, hits, directions, idx[sel])
-    return out
+                _shade_object(frame, obj, side, hits, directions, idx[sel], out)
 
 
-def _shade_object(frame, obj, side, hits, directions, sel):
+def _shade_object(frame, obj, side, hits, directions, sel, out):
+    """Colour of the hits ``sel`` of one object side, written to ``out[sel]``."""
     sign = -1.0 if (side == 1 and frame.scene.light_model.two_side) else 1.0
-    p = hits.position[sel]
-    ng = hits.ng[sel]
-    error = hits.error[sel]
     local_face = hits.prim[sel].astype(np.int64)
     shadows = [frame.plan.lights[li].shadows for li in frame.active]
-    if obj.shading in ("phong", "exact"):
-        if obj.shading == "phong":
-            normals = frame.tracer.shading_normals(hits, sel)
-            points = p
-        else:  # on the true primitive: the analytic point along the ray and its normal there
-            p_obj = _transform_points(obj.object_from_world, p)
-            d_obj = directions[sel] @ obj.object_from_world[:3, :3].T
-            p_obj = exact_surface_points(obj.analytic, p_obj, d_obj)
-            points = _transform_points(np.linalg.inv(obj.object_from_world), p_obj)
-            normals = _unit(obj.analytic.normal(p_obj).astype(np.float64) @ obj.normal_matrix.T)
-            # shadow rays leave the true surface too (the inscribed mesh would shadow its own facets)
-            p, ng, error = points, normals, error_bound(points, hits.error[sel] / OFFSET_GAMMA)
-        base, direct = _lighting(frame, obj, side, points, sign * normals, frame.viewer(points, directions[sel]))
+    local_viewer = frame.scene.light_model.local_viewer
+    # shadow rays leave from ``source`` (points, geometric normals, error bounds) at rows ``rows``
+    source, rows = (hits.position, hits.ng, hits.error), sel
+    if obj.shading == "phong":
+        normals = frame.tracer.shading_normals(hits, sel)
+        base, direct, lit = _lighting(frame, obj, side, hits.position, normals,
+                                      directions if local_viewer else frame.backward, rows=sel,
+                                      normal_sign=sign, wo_from_rays=local_viewer)
+    elif obj.shading == "exact":  # on the true primitive: the analytic point along the ray, its normal
+        p_obj = _transform_points(obj.object_from_world, hits.position[sel])
+        d_obj = directions[sel] @ obj.object_from_world[:3, :3].T
+        p_obj = exact_surface_points(obj.analytic, p_obj, d_obj)
+        points = _transform_points(np.linalg.inv(obj.object_from_world), p_obj)
+        normals = _unit(obj.analytic.normal(p_obj).astype(np.float64) @ obj.normal_matrix.T)
+        # shadow rays leave the true surface too (the inscribed mesh would shadow its own facets)
+        source = (points, normals, error_bound(points, hits.error[sel] / OFFSET_GAMMA))
+        rows = np.arange(sel.size)
+        base, direct, lit = _lighting(frame, obj, side, points, normals,
+                                      directions[sel] if local_viewer else frame.backward,
+                                      normal_sign=sign, wo_from_rays=local_viewer)
     elif obj.shading == "gouraud":
         tri = obj.faces[local_face]
         base_v, direct_v = _cached_lighting(frame, obj, side, "vertex", np.unique(tri))
         w = np.stack([1 - hits.u[sel] - hits.v[sel], hits.u[sel], hits.v[sel]], axis=1)[:, :, None]
         if not any(shadows):  # GL: clamp at the vertices, then interpolate
             colour_v = np.clip(base_v + direct_v.sum(axis=0), 0.0, 1.0)
-            return np.einsum("nkc,nk->nc", colour_v[tri], w[:, :, 0])
+            out[sel] = np.einsum("nkc,nk->nc", colour_v[tri], w[:, :, 0])
+            return
         base = np.sum(base_v[tri] * w, axis=1)
-        direct = [np.sum(dv[tri] * w, axis=1) for dv in direct_v]
+        direct = np.stack([np.sum(dv[tri] * w, axis=1) for dv in direct_v]) if len(direct_v) else \
+            np.empty((0, sel.size, 3))
+        lit = vectors.any_positive(direct)
     else:  # flat
         base_f, direct_f = _cached_lighting(frame, obj, side, "face", np.unique(local_face))
         base = base_f[local_face]
-        direct = [df[local_face] for df in direct_f]
-    colour = base
+        direct = direct_f[:, local_face]
+        lit = vectors.any_positive(direct)
+    visibility = np.ones(direct.shape[:2], dtype=direct.dtype)
     for k, li in enumerate(frame.active):
-        d = direct[k]
         if shadows[k]:
-            need = np.flatnonzero(vectors.any_positive(d))
+            need = np.flatnonzero(lit[k])
             frame.shadow_tested[li] += need.size
             if need.size:
                 with frame.timer("shadow"):
-                    vis = _shadow_visibility(frame, p, ng, error, frame.lights[li], need)
-                full = np.ones(d.shape[0], dtype=d.dtype)
-                full[need] = vis
-                d = d * full[:, None]
+                    vis = _shadow_visibility(frame, *source, frame.lights[li], rows[need])
+                visibility[k, need] = vis
                 frame.lit_hits[li] += int(np.count_nonzero(vis > 0))
         else:
-            frame.lit_hits[li] += int(np.count_nonzero(vectors.any_positive(d)))
-        colour = colour + d
-    return np.clip(colour, 0.0, 1.0)
+            frame.lit_hits[li] += int(np.count_nonzero(lit[k]))
+    if frame.scene.render.kernels == "compiled":
+        from raylab.shading.kernels import shadowed_sum_compiled
+
+        shadowed_sum_compiled(base, direct, visibility, out, sel)
+        return
+    colour = base  # the numpy statement: clip(base + Σ_l v_l · direct_l, 0, 1), v_l · direct_l in its dtype
+    for k in range(direct.shape[0]):
+        colour = colour + direct[k] * visibility[k][:, None]
+    out[sel] = np.clip(colour, 0.0, 1.0)
 
 
 # ---------------------------------------------------------------------------------------
@@ -545,8 +569,7 @@ def _radiance(frame, directions, hits, depth, channel=None, media=None):
     if idx.size == 0:
         return out
     with frame.timer("shading"):
-        surface = _shade(frame, hits, directions, idx)
-    out[idx] = surface
+        _shade(frame, hits, directions, idx, out)
     if frame.plan.transmission is None:
         return out
     t = _hit_transparency(frame, hits, directions, idx)
@@ -561,7 +584,7 @@ def _radiance(frame, directions, hits, depth, channel=None, media=None):
 
             behind = transmitted(frame, hits, directions, idx[through], depth, channel, media)
     tt = t[through][:, None]
-    out[idx[through]] = tt * surface[through] + (1.0 - tt) * behind
+    out[idx[through]] = tt * out[idx[through]] + (1.0 - tt) * behind  # out[idx] holds the surface colour
     return out
 
 

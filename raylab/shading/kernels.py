@@ -51,7 +51,7 @@ from raylab.shading.models import (
 )
 from raylab.shading.opengl import GLLight, GLMaterial
 
-__all__ = ["light_terms_compiled"]
+__all__ = ["light_terms_compiled", "lighting_compiled", "shadowed_sum_compiled"]
 
 #: Integer codes of the model variants the kernel implements.
 _SPECULAR_CODES = {"blinn-phong": 0, "phong": 1}
@@ -152,72 +152,83 @@ def _normalize1(x, y, z, zero, one):
     return ux, uy, uz, length
 
 
+@numba.njit(**_JIT)
+def _light_point(px, py, pz, n0, n1, n2, v0, v1, v2, prm, directional, spot180, has_specular, spec_code,
+                 att_code, spot_code):
+    """One light's terms at one point: ``(ambient r, g, b, direct r, g, b)`` (see the module).
+
+    ``n`` and ``v`` (= wo) are read as given, their limit directions taken only where used.
+    """
+    zero = prm[_ZERO]
+    one = prm[_ONE]
+    # -- wi, d and attenuation
+    if directional:
+        wx, wy, wz = prm[_LIGHT], prm[_LIGHT + 1], prm[_LIGHT + 2]
+        att = one
+    else:
+        wx, wy, wz, d = _normalize1(prm[_LIGHT] - px, prm[_LIGHT + 1] - py, prm[_LIGHT + 2] - pz, zero, one)
+        d = abs(d)
+        if att_code == 2:  # inverse-square
+            att = one / (d * d)
+        elif att_code == 3:  # none
+            att = d if d != d else one
+        else:  # opengl, clamped-polynomial
+            att = one / (prm[_KC] + _term(prm[_KL], d, zero) + _term(prm[_KQ], d * d, zero))
+            if att_code == 1 and att > one:
+                att = one
+    # -- spot, with wl = -wi; pow only where its value is used
+    if spot_code == 0 and spot180:  # opengl, not a spot
+        spot = one
+    else:
+        cos_gamma = -wx * prm[_AXIS] + -wy * prm[_AXIS + 1] + -wz * prm[_AXIS + 2]  # finite: plain sum
+        cos_cutoff = prm[_COS_CUTOFF]
+        inside = cos_gamma >= cos_cutoff if spot_code == 0 else cos_gamma > cos_cutoff  # cone: strict
+        spot = _pow_clamped(_maximum(cos_gamma, zero), prm[_EXPONENT], zero, one) if inside else zero
+    scale = _term(att, spot, zero)
+    if scale == zero:  # _term(0, x) = 0 for every x, NaN included: every term is 0
+        return zero, zero, zero, zero, zero, zero
+    # -- Lambert and the specular lobe (skipped where their colour is 0: _term(k, 0) = 0)
+    nx, ny, nz = _limit(n0, n1, n2, zero, one)
+    cos_theta_i = nx * wx + ny * wy + nz * wz  # n limited, wi finite
+    f_spec = zero
+    if has_specular and cos_theta_i > zero:  # else 0, whatever the lobe (GL's f_i)
+        vx, vy, vz = _limit(v0, v1, v2, zero, one)
+        shininess = prm[_SHININESS]
+        if spec_code == 0:  # blinn-phong
+            hx, hy, hz, h_len = _normalize1(wx + vx, wy + vy, wz + vz, zero, one)
+            if h_len > zero:
+                cos_h = _maximum(nx * hx + ny * hy + nz * hz, zero)
+                f_spec = _pow_clamped(cos_h, shininess, zero, one)
+        else:  # phong: R = 2 (n·wi) n - wi
+            c2 = cos_theta_i + cos_theta_i  # 2 * dot, exactly
+            rx, ry, rz = c2 * nx - wx, c2 * ny - wy, c2 * nz - wz
+            rx, ry, rz = _limit(rx, ry, rz, zero, one)  # c2 * n may overflow
+            cos_r = _maximum(rx * vx + ry * vy + rz * vz, zero)
+            f_spec = _pow_clamped(cos_r, shininess, zero, one)
+    # -- the three terms
+    t_diffuse = _term(scale, _maximum(cos_theta_i, zero), zero)
+    t_specular = _term(scale, f_spec, zero)
+    return (_term(scale, prm[_CA], zero), _term(scale, prm[_CA + 1], zero), _term(scale, prm[_CA + 2], zero),
+            _term(t_diffuse, prm[_CD], zero) + _term(t_specular, prm[_CS], zero),
+            _term(t_diffuse, prm[_CD + 1], zero) + _term(t_specular, prm[_CS + 1], zero),
+            _term(t_diffuse, prm[_CD + 2], zero) + _term(t_specular, prm[_CS + 2], zero))
+
+
 @numba.njit(parallel=True, **_JIT)
 def _light_terms_kernel(p, n, wo, wo_step, prm, directional, spot180, has_specular, spec_code, att_code,
                         spot_code, ambient_out, direct_out):
     """One light's ambient and diffuse + specular terms at every point (see the module)."""
-    zero = prm[_ZERO]
-    one = prm[_ONE]
-    lx, ly, lz = prm[_LIGHT], prm[_LIGHT + 1], prm[_LIGHT + 2]
-    sx, sy, sz = prm[_AXIS], prm[_AXIS + 1], prm[_AXIS + 2]
-    exponent = prm[_EXPONENT]
-    cos_cutoff = prm[_COS_CUTOFF]
-    kc, kl, kq = prm[_KC], prm[_KL], prm[_KQ]
-    shininess = prm[_SHININESS]
     for i in numba.prange(p.shape[0]):
-        # -- wi, d and attenuation
-        if directional:
-            wx, wy, wz = lx, ly, lz
-            att = one
-        else:
-            wx, wy, wz, d = _normalize1(lx - p[i, 0], ly - p[i, 1], lz - p[i, 2], zero, one)
-            d = abs(d)
-            if att_code == 2:  # inverse-square
-                att = one / (d * d)
-            elif att_code == 3:  # none
-                att = d if d != d else one
-            else:  # opengl, clamped-polynomial
-                att = one / (kc + _term(kl, d, zero) + _term(kq, d * d, zero))
-                if att_code == 1 and att > one:
-                    att = one
-        # -- spot, with wl = -wi; pow only where its value is used
-        if spot_code == 0 and spot180:  # opengl, not a spot
-            spot = one
-        else:
-            cos_gamma = -wx * sx + -wy * sy + -wz * sz  # wl, axis finite: _dot without the limit
-            inside = cos_gamma >= cos_cutoff if spot_code == 0 else cos_gamma > cos_cutoff  # cone: strict
-            spot = _pow_clamped(_maximum(cos_gamma, zero), exponent, zero, one) if inside else zero
-        scale = _term(att, spot, zero)
-        if scale == zero:  # _term(0, x) = 0 for every x, NaN included: every term is 0
-            for c in range(3):
-                ambient_out[i, c] = zero
-                direct_out[i, c] = zero
-            continue
-        # -- Lambert and the specular lobe (skipped where their colour is 0: _term(k, 0) = 0)
-        nx, ny, nz = _limit(n[i, 0], n[i, 1], n[i, 2], zero, one)
-        cos_theta_i = nx * wx + ny * wy + nz * wz  # n limited, wi finite
-        f_spec = zero
-        if has_specular and cos_theta_i > zero:  # else 0, whatever the lobe (GL's f_i)
-            j = i * wo_step
-            vx, vy, vz = _limit(wo[j, 0], wo[j, 1], wo[j, 2], zero, one)
-            if spec_code == 0:  # blinn-phong
-                hx, hy, hz, h_len = _normalize1(wx + vx, wy + vy, wz + vz, zero, one)
-                if h_len > zero:
-                    cos_h = _maximum(nx * hx + ny * hy + nz * hz, zero)
-                    f_spec = _pow_clamped(cos_h, shininess, zero, one)
-            else:  # phong: R = 2 (n·wi) n - wi
-                c2 = cos_theta_i + cos_theta_i  # 2 * dot, exactly
-                rx, ry, rz = c2 * nx - wx, c2 * ny - wy, c2 * nz - wz
-                rx, ry, rz = _limit(rx, ry, rz, zero, one)  # c2 * n may overflow
-                cos_r = _maximum(rx * vx + ry * vy + rz * vz, zero)
-                f_spec = _pow_clamped(cos_r, shininess, zero, one)
-        # -- the three terms
-        t_diffuse = _term(scale, _maximum(cos_theta_i, zero), zero)
-        t_specular = _term(scale, f_spec, zero)
-        for c in range(3):
-            ambient_out[i, c] = _term(scale, prm[_CA + c], zero)
-            direct_out[i, c] = (_term(t_diffuse, prm[_CD + c], zero)
-                                + _term(t_specular, prm[_CS + c], zero))
+        j = i * wo_step
+        a0, a1, a2, d0, d1, d2 = _light_point(p[i, 0], p[i, 1], p[i, 2], n[i, 0], n[i, 1], n[i, 2],
+                                              wo[j, 0], wo[j, 1], wo[j, 2], prm, directional, spot180,
+                                              has_specular, spec_code, att_code, spot_code)
+        ambient_out[i, 0] = a0
+        ambient_out[i, 1] = a1
+        ambient_out[i, 2] = a2
+        direct_out[i, 0] = d0
+        direct_out[i, 1] = d1
+        direct_out[i, 2] = d2
 
 
 @lru_cache(maxsize=256)
@@ -367,3 +378,201 @@ def light_terms_compiled(
         finally:
             numba.set_num_threads(threads)
     return ambient_rgb, direct_rgb
+
+
+# ---------------------------------------------------------------------------------------
+# Every light at once: the unshadowed sums the renderer needs per hit
+# ---------------------------------------------------------------------------------------
+@numba.njit(**_JIT)
+def _lighting_kernel(p, rows, n, sign, wo, wo_step, wo_from_rays, prms, flags, spec_code, att_code, spot_code,
+                     base, cast, base_out, direct_out, lit_out):
+    """``lighting_compiled``'s loop: one point at a time, every light in order (see there).
+
+    ``cast`` is a scratch vector of the working dtype: storing into it rounds exactly as
+    ``astype`` does.
+    """
+    zero = prms[0, _ZERO]
+    for i in range(rows.shape[0]):
+        j = rows[i]
+        cast[0] = p[j, 0]
+        cast[1] = p[j, 1]
+        cast[2] = p[j, 2]
+        cast[3] = sign * n[i, 0]
+        cast[4] = sign * n[i, 1]
+        cast[5] = sign * n[i, 2]
+        k = j * wo_step
+        x, y, z = wo[k, 0], wo[k, 1], wo[k, 2]
+        if wo_from_rays:  # -vectors.unit(direction): zero rows stay zero
+            length = math.sqrt(x * x + y * y + z * z)
+            if not length > 0:
+                length = 1.0
+            x, y, z = -(x / length), -(y / length), -(z / length)
+        cast[6] = x
+        cast[7] = y
+        cast[8] = z
+        b0, b1, b2 = base[0], base[1], base[2]
+        for li in range(prms.shape[0]):
+            a0, a1, a2, d0, d1, d2 = _light_point(cast[0], cast[1], cast[2], cast[3], cast[4], cast[5], cast[6],
+                                                  cast[7], cast[8], prms[li], flags[li, 0], flags[li, 1],
+                                                  flags[li, 2], spec_code, att_code, spot_code)
+            b0 += a0
+            b1 += a1
+            b2 += a2
+            direct_out[li, i, 0] = d0
+            direct_out[li, i, 1] = d1
+            direct_out[li, i, 2] = d2
+            lit_out[li, i] = d0 > zero or d1 > zero or d2 > zero
+        base_out[i, 0] = b0
+        base_out[i, 1] = b1
+        base_out[i, 2] = b2
+
+
+def lighting_compiled(
+    points,
+    normals,
+    wo,
+    lights,
+    material: GLMaterial,
+    base,
+    *,
+    dtype=np.float32,
+    rows=None,
+    normal_sign: float = 1.0,
+    wo_from_rays: bool = False,
+    specular_method: str = "blinn-phong",
+    attenuation_method: str = "opengl",
+    spot_method: str = "opengl",
+):
+    """Every light's terms at once: what :func:`light_terms_compiled` gives light by light, summed.
+
+    Parameters
+    ----------
+    points : (n, 3) float64 array
+        Surface points; the points lit are ``points[rows]``.
+    normals : (m, 3) float64 array
+        Unit shading normals of the points lit (one row per entry of ``rows``), used as
+        ``normal_sign · normals``.
+    wo : (3,) or (n, 3) float64 array
+        Unit direction to the viewer, shared or per point (indexed by ``rows`` like
+        ``points``). With ``wo_from_rays``, ``wo`` holds the rays' directions instead and the
+        viewer direction is ``−direction / |direction|`` (zero rows stay zero).
+    lights : sequence of GLLight
+    material : GLMaterial
+    base : (3,) float64 array_like
+        The light-independent colour, ``e_cm + a_cs·a_cm``.
+    dtype : {np.float32, np.float64}
+        The shading precision: points, normals and ``wo`` are rounded to it, as ``astype``
+        does, and the light terms are evaluated in it.
+    rows : (m,) int array, optional
+        Rows of ``points`` (and of a per-point ``wo``) to light; all of them by default.
+    normal_sign : float
+        ``−1`` lights the back face (two-sided lighting).
+    specular_method, attenuation_method, spot_method : str
+        As in :func:`~raylab.shading.opengl.light_terms`.
+
+    Returns
+    -------
+    base_rgb : (m, 3) float64 ndarray
+        ``base + Σ_l ambient_l``, the lights added in order.
+    direct_rgb : (L, m, 3) ndarray of ``dtype``
+        ``direct_l``, the part a shadow visibility multiplies.
+    lit : (L, m) bool ndarray
+        ``direct_l > 0`` in some channel: where a shadow ray can change the colour.
+
+    Notes
+    -----
+    Each ``(ambient_l, direct_l)`` is ``light_terms_compiled``'s at the same rounded inputs:
+    both kernels call one compiled point function, so the two agree bit for bit, and both
+    agree with :func:`~raylab.shading.opengl.light_terms` to rounding (see the module).
+    One thread: the renderer runs bands of rows in parallel.
+
+    References
+    ----------
+    OpenGL 2.1 specification §2.14.1 (Lighting Operation).
+    """
+    spec_code = _code(_SPECULAR_CODES, SPECULAR_METHODS, specular_method, "specular")
+    att_code = _code(_ATTENUATION_CODES, ATTENUATION_METHODS, attenuation_method, "attenuation")
+    spot_code = _code(_SPOT_CODES, SPOT_METHODS, spot_method, "spot")
+    dtype = np.dtype(dtype)
+    if dtype not in (np.float32, np.float64):
+        raise ValueError(f"dtype must be float32 or float64, got {dtype}")
+    p = np.ascontiguousarray(points, dtype=np.float64)
+    if p.ndim != 2 or p.shape[1] != 3:
+        raise ValueError(f"points must have shape (n, 3), got {p.shape}")
+    rows = np.arange(p.shape[0]) if rows is None else np.ascontiguousarray(rows, dtype=np.int64)
+    if rows.ndim != 1 or (rows.size and (rows.min() < 0 or rows.max() >= p.shape[0])):
+        raise ValueError(f"rows must be indices into the {p.shape[0]} points")
+    n = np.ascontiguousarray(normals, dtype=np.float64)
+    if n.shape != (rows.size, 3):
+        raise ValueError(f"normals must have shape {(rows.size, 3)}, got {n.shape}")
+    w = np.asarray(wo, dtype=np.float64)
+    if w.shape == (3,):
+        w, step = w.reshape(1, 3), 0
+    elif w.shape == p.shape:
+        step = 1
+    else:
+        raise ValueError(f"wo must have shape (3,) or {p.shape}, got {w.shape}")
+    w = np.ascontiguousarray(w)
+    lights = tuple(lights)
+    m = rows.size
+    base_rgb = np.empty((m, 3))
+    direct_rgb = np.empty((len(lights), m, 3), dtype=dtype)
+    lit = np.empty((len(lights), m), dtype=bool)
+    if not lights:
+        base_rgb[:] = np.asarray(base, dtype=np.float64)
+        return base_rgb, direct_rgb, lit
+    if m == 0:
+        return base_rgb, direct_rgb, lit
+    table = [_parameters(light, material, dtype) for light in lights]
+    prms = np.stack([t[0] for t in table])
+    flags = np.array([t[1:] for t in table], dtype=np.int64)
+    _lighting_kernel(p, rows, n, float(normal_sign), w, step, bool(wo_from_rays), prms, flags, spec_code, att_code,
+                     spot_code, np.ascontiguousarray(base, dtype=np.float64), np.empty(9, dtype=dtype), base_rgb,
+                     direct_rgb, lit)
+    return base_rgb, direct_rgb, lit
+
+
+@numba.njit(**_JIT)
+def _shadowed_sum_kernel(base, direct, visibility, out, out_rows):
+    """``out[out_rows[i]] = clip(base[i] + Σ_l direct[l, i] · visibility[l, i], 0, 1)``."""
+    for i in range(base.shape[0]):
+        r = out_rows[i]
+        for c in range(3):
+            x = base[i, c]
+            for li in range(direct.shape[0]):
+                x = x + direct[li, i, c] * visibility[li, i]  # the product in the direct terms' dtype
+            if x < 0.0:  # np.clip: NaN stays NaN
+                x = 0.0
+            elif x > 1.0:
+                x = 1.0
+            out[r, c] = x
+
+
+def shadowed_sum_compiled(base, direct, visibility, out, out_rows) -> None:
+    """The lit colour ``clip(base + Σ_l v_l · direct_l, 0, 1)``, written to ``out[out_rows]``.
+
+    Parameters
+    ----------
+    base : (m, 3) float64 array
+        Light-independent colour plus every light's ambient term.
+    direct : (L, m, 3) float32 or float64 array
+        Each light's diffuse + specular term.
+    visibility : (L, m) array of ``direct``'s dtype
+        Each light's shadow visibility in [0, 1] (1 where not tested).
+    out : (k, 3) float64 array
+        Receives the colours (rows ``out_rows``).
+    out_rows : (m,) int64 array
+
+    Notes
+    -----
+    The sum of OpenGL 2.1 §2.14.1 with each light's direct part scaled by its visibility, then
+    clamped to [0, 1] (§2.14.8). The arithmetic is the numpy statement's in
+    ``raylab.render._shade_object``: ``v_l · direct_l`` in the direct terms' dtype, the sum in
+    float64, the lights in order.
+    """
+    if direct.dtype != visibility.dtype or direct.shape[:2] != visibility.shape or direct.shape[1:] != base.shape:
+        raise ValueError(f"shapes or dtypes differ: base {base.shape}, direct {direct.shape} {direct.dtype}, "
+                         f"visibility {visibility.shape} {visibility.dtype}")
+    if base.shape[0]:
+        _shadowed_sum_kernel(np.ascontiguousarray(base), np.ascontiguousarray(direct),
+                             np.ascontiguousarray(visibility), out, np.ascontiguousarray(out_rows, dtype=np.int64))
