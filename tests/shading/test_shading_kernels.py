@@ -207,3 +207,92 @@ def test_misuse_fails_loudly():
     for key, bad in (("specular_method", "cook-torrance"), ("attenuation_method", "linear"), ("spot_method", "pbrt")):
         with pytest.raises(ValueError, match="unknown"):
             light_terms_compiled(p, p, z, light, mat, **{key: bad})
+
+
+# ---------------------------------------------------------------------------------------
+# lighting_compiled (every light at once) and shadowed_sum_compiled
+# ---------------------------------------------------------------------------------------
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+@pytest.mark.parametrize("wo_from_rays", [False, True])
+def test_lighting_compiled_is_the_sum_of_light_terms(dtype, wo_from_rays):
+    """Rows, the normal sign and ray directions as wo: base + Σ ambient_l and each direct_l of the
+    numpy light_terms at the same rounded inputs, light by light, in order."""
+    from raylab.shading.kernels import lighting_compiled
+
+    rng = np.random.default_rng(11)
+    p, n, wo = (a.astype(np.float64) for a in _inputs(np.float64, seed=6, count=900))
+    rows = rng.permutation(900)[:600]
+    rows[:50] = rows[50:100]  # repeated rows are allowed
+    normals = n[rows]
+    sign = -1.0
+    lights = [light for k, light in enumerate(_lights()) if k % 3 == 0]
+    material = GLMaterial(ambient=(0.2, 0.4, 0.0, 1.0), diffuse=(0.8, 0.0, 0.6, 1.0),
+                          specular=(0.5, 0.9, 0.0, 1.0), shininess=12.0)
+    base_colour = np.array([0.05, 0.1, 0.0])
+    if wo_from_rays:  # directions of any length (and a zero one): the viewer is -direction / |direction|
+        rays = wo * rng.uniform(0.1, 10.0, (900, 1))
+        rays[rows[0]] = 0.0
+        length = np.linalg.norm(rays, axis=1, keepdims=True)
+        wo_used = -np.divide(rays, length, out=np.zeros_like(rays), where=length > 0)[rows]
+        wo_in = rays
+    else:
+        wo_used, wo_in = wo[rows], wo
+    for methods in ({}, dict(specular_method="phong", attenuation_method="clamped-polynomial", spot_method="cone")):
+        base, direct, lit = lighting_compiled(p, normals, wo_in, lights, material, base_colour, dtype=dtype,
+                                              rows=rows, normal_sign=sign, wo_from_rays=wo_from_rays, **methods)
+        assert base.dtype == np.float64 and direct.dtype == np.dtype(dtype)
+        assert direct.shape == (len(lights), 600, 3) and lit.shape == (len(lights), 600)
+        want_base = np.broadcast_to(base_colour, (600, 3)).copy()
+        args = (p[rows].astype(dtype), (sign * normals).astype(dtype), wo_used.astype(dtype))
+        for k, light in enumerate(lights):
+            amb, want_direct = _reference(*args, light, material, **methods)
+            want_base += amb
+            np.testing.assert_allclose(direct[k], want_direct, **TOL[dtype])
+            # the one compiled point function: bit for bit light_terms_compiled's values
+            np.testing.assert_array_equal(direct[k], light_terms_compiled(*args, light, material, **methods)[1])
+            np.testing.assert_array_equal(lit[k], (direct[k] > 0).any(axis=1))
+        np.testing.assert_allclose(base, want_base, **TOL[dtype])
+        assert lit.any() and not lit.all()
+
+
+def test_lighting_compiled_shared_wo_no_lights_and_misuse():
+    from raylab.shading.kernels import lighting_compiled
+
+    p, n, wo = (a.astype(np.float64) for a in _inputs(np.float64, seed=7, count=50))
+    light, mat = GLLight(position=(*LIGHT_AT, 1.0)), GLMaterial(specular=(1, 1, 1, 1), shininess=5)
+    eye = np.array([0.0, 0.0, 1.0])
+    _, direct, _ = lighting_compiled(p, n, eye, [light], mat, [0, 0, 0], dtype=np.float64)
+    np.testing.assert_array_equal(direct[0], light_terms_compiled(p, n, eye, light, mat)[1])
+    base, direct, lit = lighting_compiled(p, n, eye, [], mat, [0.25, 0.5, 1.0])
+    assert np.all(base == [0.25, 0.5, 1.0]) and direct.shape == (0, 50, 3) and lit.shape == (0, 50)
+    with pytest.raises(ValueError, match="rows must be indices"):
+        lighting_compiled(p, n[:1], eye, [light], mat, [0, 0, 0], rows=[50])
+    with pytest.raises(ValueError, match="normals must have shape"):
+        lighting_compiled(p, n[:10], eye, [light], mat, [0, 0, 0])
+    with pytest.raises(ValueError, match="wo must have shape"):
+        lighting_compiled(p, n, wo[:10], [light], mat, [0, 0, 0])
+    with pytest.raises(ValueError, match="dtype must be"):
+        lighting_compiled(p, n, eye, [light], mat, [0, 0, 0], dtype=np.float16)
+
+
+def test_shadowed_sum_by_hand():
+    """clip(base + Σ v_l · direct_l, 0, 1) into out[rows]; v·direct rounded in float32 first."""
+    from raylab.shading.kernels import shadowed_sum_compiled
+
+    base = np.array([[0.1, 0.2, 0.3], [-0.5, 0.9, np.nan], [0.0, 0.0, 0.0]])
+    direct = np.zeros((2, 3, 3), np.float32)
+    direct[0] = [[0.1, 0.1, 0.1], [0.2, 0.2, 0.2], [0.3, 0.3, 0.3]]
+    direct[1] = [[0.5, 0.5, 0.5], [0.25, 0.25, 0.25], [0.7, 0.7, 0.7]]
+    vis = np.array([[1.0, 0.0, 1 / 3], [0.5, 1.0, 1.0]], np.float32)
+    out = np.full((5, 3), -7.0)
+    shadowed_sum_compiled(base, direct, vis, out, np.array([4, 0, 2]))
+    f = np.float64
+    first = [f(0.1) + f(np.float32(0.1)) + f(np.float32(0.25)), f(0.2) + f(np.float32(0.1)) + f(np.float32(0.25)),
+             f(0.3) + f(np.float32(0.1)) + f(np.float32(0.25))]
+    np.testing.assert_array_equal(out[4], first)
+    assert out[0, 0] == 0.0 and out[0, 1] == 1.0 and np.isnan(out[0, 2])  # -0.25 -> 0, 1.15 -> 1, NaN stays
+    third = f(np.float32(0.3) * np.float32(1 / 3)) + f(np.float32(0.7))  # the product in float32
+    np.testing.assert_array_equal(out[2], [third] * 3)
+    assert np.all(out[[1, 3]] == -7.0)  # other rows untouched
+    with pytest.raises(ValueError, match="dtypes differ"):
+        shadowed_sum_compiled(base, direct, vis.astype(np.float64), out, np.array([0, 1, 2]))
