@@ -61,12 +61,19 @@ def refine(t, prim, geom, u, v, face_offset, faces, vertices, face_normals, face
 
 
 @numba.njit(**_JIT)
-def phong_normals(vertex_normals, faces, local_face, u, v, face_normals, out):
-    """out[i] = normalize((1−u−v) n0 + u n1 + v n2), or the face normal where that vanishes."""
-    for i in range(local_face.shape[0]):
-        f = local_face[i]
-        a = np.float64(u[i])
-        b = np.float64(v[i])
+def phong_normals(vertex_normals, faces, face, u, v, rows, face_normals, out):
+    """out[i] = normalize((1−u−v) n0 + u n1 + v n2) of hit ``rows[i]`` (its ``face``, ``u``, ``v``),
+    or the face normal where that vanishes; zero where ``face < 0`` (a miss)."""
+    for i in range(rows.shape[0]):
+        r = rows[i]
+        f = face[r]
+        if f < 0:
+            out[i, 0] = 0.0
+            out[i, 1] = 0.0
+            out[i, 2] = 0.0
+            continue
+        a = np.float64(u[r])
+        b = np.float64(v[r])
         c = 1.0 - a - b
         i0 = faces[f, 0]
         i1 = faces[f, 1]

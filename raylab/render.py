@@ -641,7 +641,8 @@ def render(scene, *, threads=None, backend=None, geometry=None, record_rays=None
         with ctx.timer("primary"):
             hits = ctx.tracer.intersect(eye, flat_dirs, kind="primary", tile_width=width, threads=ctx.ray_threads)
         colour = _radiance(ctx, flat_dirs, hits, 0)
-        image[rows] = colour.reshape(samples, nrows, width, 3).mean(axis=0)
+        colour = colour.reshape(samples, nrows, width, 3)
+        image[rows] = colour[0] if samples == 1 else colour.mean(axis=0)
         depth[rows] = hits.t.reshape(samples, nrows, width)[0]
         object_id[rows] = hits.geom.reshape(samples, nrows, width)[0]
         return ctx

@@ -321,16 +321,9 @@ class Tracer:
         """
         from raylab._geometry_kernels import phong_normals
 
-        index = np.arange(len(hits)) if index is None else np.asarray(index)
-        face = hits.face[index]
-        hit = face >= 0
-        out = np.zeros((index.size, 3))
-        sel = index[hit]
-        if sel.size:
-            values = np.empty((sel.size, 3))
-            phong_normals(self.vertex_normals, self.faces, face[hit], hits.u[sel], hits.v[sel],
-                          self.face_normals, values)
-            out[hit] = values
+        index = np.arange(len(hits)) if index is None else np.ascontiguousarray(index, dtype=np.int64)
+        out = np.empty((index.size, 3))
+        phong_normals(self.vertex_normals, self.faces, hits.face, hits.u, hits.v, index, self.face_normals, out)
         return out
 
     def cast_only(self, batches) -> float:

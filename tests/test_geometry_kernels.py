@@ -23,9 +23,19 @@ def test_phong_normals_kernel_matches_numpy():
     u[:5], v[:5] = 0.0, 0.5  # exactly cancelling: (1-u-v) n3 + (u+v) n7 = 0.5 n3 - 0.5 n3
     want = phong_normals(vn, faces[local], u, v, fn[local])
     got = np.empty((2000, 3))
-    kernels.phong_normals(vn, faces, local, u, v, fn, got)
+    kernels.phong_normals(vn, faces, local, u, v, np.arange(2000), fn, got)
     np.testing.assert_allclose(got, want, rtol=1e-14, atol=1e-15)
     np.testing.assert_array_equal(got[:5], fn[local[:5]])  # the fallback
+    # rows of the hit arrays, in any order, repeated; a miss (face -1) gives zero
+    rows = rng.permutation(2000)[:700]
+    rows[:3] = rows[3]
+    face = local.copy()
+    face[rows[10]] = -1
+    some = np.empty((700, 3))
+    kernels.phong_normals(vn, faces, face, u, v, rows, fn, some)
+    np.testing.assert_array_equal(some[10], [0.0, 0.0, 0.0])
+    keep = np.arange(700) != 10
+    np.testing.assert_array_equal(some[keep], got[rows[keep]])
 
 
 def test_shadow_ray_kernel_matches_offset_origins():
