@@ -12,7 +12,10 @@ shadows, Phong shading, OpenGL equation, 1 spp) at 512x512 and 1024x1024; (b)
 ``benchmarks/scenes/glass.toml`` (the same with a glass sphere, Snell, depth 8); (c)
 ``configs/teapot_gallery.toml``. Each frame: median of 5 renders after a warm-up. The rays of one
 frame are recorded as they are cast (``Tracer.recording``) and re-cast by the backend alone in the
-same process (median of 5): ``ratio = frame / rays``. Peak memory is the process's maximum RSS
+same process (median of 5): ``ratio = frame / rays``. The frame is warm: ``render`` keeps the
+Embree scene of the same objects between calls (``raylab.render.GEOMETRY_CACHE_SIZE``), so the
+BVH build is paid by the first frame only; the first (cold) frame and the build seconds are
+reported beside it. The pixel sweep reuses the geometry too (only the camera changes). Peak memory is the process's maximum RSS
 (``resource.getrusage``), so it is a high-water mark over the whole run, in MiB.
 Also: opaque scene (a) with transparency features switched on (``transmission = "snell"``,
 ``max_depth = 16``) against the same scene without them (issue 4: at most 1.05x).
@@ -80,7 +83,13 @@ def peak_memory_4k():
 
 
 def measure(name, scene, repeats=5):
-    frame_s = median(lambda: render(scene), repeats)
+    from raylab.render import clear_geometry_cache
+
+    clear_geometry_cache()
+    start = time.perf_counter()
+    first = render(scene)  # cold: builds the Embree scene (the kernels are compiled already)
+    first_s = time.perf_counter() - start
+    frame_s = median(lambda: render(scene), repeats)  # warm: the geometry cache holds the scene
     batches = []
     result = render(scene, record_rays=batches, keep_tracer=True)
     rays_s = median(lambda: result.tracer.cast_only(batches), repeats)
@@ -93,6 +102,8 @@ def measure(name, scene, repeats=5):
         "backend": stats["backend"],
         "threads": stats["threads"],
         "frame_s": frame_s,
+        "first_frame_s": first_s,
+        "geometry_build_s": first.stats["geometry"]["build_seconds"],
         "backend_rays_s": rays_s,
         "ratio_frame_to_rays": frame_s / rays_s if rays_s > 0 else None,
         "rays": stats["rays"],
@@ -180,6 +191,7 @@ def main(argv=None) -> int:
     def sized(scene, w, h):
         return replace(scene, camera=replace(scene.camera, width=w, height=h))
 
+    render(sized(direct, 64, 64))  # compile or load the kernels once, outside every figure
     runs = [("a direct", sized(direct, 512, 512)), ("b glass", sized(glass, 512, 512))]
     if not quick:
         runs += [("a direct", sized(direct, 1024, 1024)), ("c teapots", gallery)]
@@ -189,12 +201,13 @@ def main(argv=None) -> int:
     plain_s, featured_s = interleaved(lambda: render(plain_scene), lambda: render(featured))
     overhead = {"plain_s": plain_s, "with_transparency_features_s": featured_s, "ratio": featured_s / plain_s}
     print(f"machine: {platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}")
-    print(f"{'scene':10s} {'size':>9s} {'backend':>8s} {'frame s':>8s} {'rays s':>7s} {'ratio':>6s} "
-          f"{'Mrays/s':>8s} {'peak MiB':>8s}  stages")
+    print(f"{'scene':10s} {'size':>9s} {'backend':>8s} {'frame s':>8s} {'first s':>8s} {'build s':>8s} "
+          f"{'rays s':>7s} {'ratio':>6s} {'Mrays/s':>8s} {'peak MiB':>8s}  stages (thread-seconds)")
     for r in rows:
         stages = " ".join(f"{k}={v:.3f}" for k, v in r["stages_s"].items() if k != "total")
-        print(f"{r['scene']:10s} {r['size']:>9s} {r['backend']:>8s} {r['frame_s']:8.3f} {r['backend_rays_s']:7.3f} "
-              f"{r['ratio_frame_to_rays']:6.2f} {r['mrays_per_s']:8.1f} {r['peak_rss_mib']:8.0f}  {stages}")
+        print(f"{r['scene']:10s} {r['size']:>9s} {r['backend']:>8s} {r['frame_s']:8.3f} {r['first_frame_s']:8.3f} "
+              f"{r['geometry_build_s']:8.3f} {r['backend_rays_s']:7.3f} {r['ratio_frame_to_rays']:6.2f} "
+              f"{r['mrays_per_s']:8.1f} {r['peak_rss_mib']:8.0f}  {stages}")
     print(f"opaque scene (a) 512x512 with transparency features on / off: {overhead['ratio']:.3f}x "
           f"({featured_s:.4f} s / {plain_s:.4f} s)")
     scaling = {} if quick else measure_scaling(sized(direct, 512, 512))

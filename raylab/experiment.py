@@ -1240,7 +1240,9 @@ def run_experiment(
     -----
     Timing of a variant: ``warmup`` untimed renders, then the median wall-clock time of
     ``repeats`` renders (``time.perf_counter`` around the render call; scene building is
-    excluded) and the median of each stage of ``Render.stats["seconds"]``. The reference
+    excluded, and the Embree scene built by the first render is reused by the next ones through
+    ``render``'s geometry cache, so with ``warmup >= 1`` the timed renders measure the frame,
+    not the BVH build) and the median of each stage of ``Render.stats["seconds"]``. The reference
     renders first. A variant whose ``.done.json`` marker names this config's hash and
     whose files all exist is not rendered again, so an interrupted run resumes.
     """
