@@ -2,32 +2,37 @@
 
 Run: ``python benchmarks/bench_packets.py`` (prints a table, writes results/bench_packets.json).
 
-Figures (2 cores shared with other sessions' test runs, so noisy; Mrays/s, threads 1 / 2,
+Figures (2 cores shared with other sessions and a noisy host; Mrays/s, threads 1 / 2,
 last run, which wrote results/bench_packets.json; the module docstring of
-raylab/_embree_packets.py gives the ranges over three runs):
+raylab/_embree_packets.py gives the ranges over two runs):
 
-    case                                        icosphere5 (20k)   icosphere8 (1.3M)
-    primary / embreex run                         8.7 /  15.2        4.1 /   4.1
-    primary / packets 4x4 tiles coherent         28.1 /  49.4       11.7 /  13.7
-    primary / packets 4x4 tiles incoherent        8.3 /   8.2        4.8 /   5.6
-    primary / packets 16x1 coherent              25.2 /  25.4       10.7 /  10.5
-    shadow ordered / embreex run                  7.0 /   4.4        2.6 /   2.0
-    shadow ordered / packets coherent            10.6 /  16.5        4.0 /   5.8
-    shadow ordered / packets incoherent           7.6 /   7.0        3.7 /   5.7
-    shadow scattered / embreex run                3.3 /   3.2        1.9 /   3.8
-    shadow scattered / packets coherent           2.1 /   1.4        0.8 /   1.8
-    shadow scattered / packets incoherent         4.5 /   4.0        1.9 /   3.8
+    case                                     icosphere5 (20k)  icosphere8 (1.3M)  sphere5+plane
+    primary / embreex run                       8.7 /  14.4       5.2 /   9.1     13.7 /  18.4
+    primary / packets 4x4 tiles coherent       29.6 /  49.3      10.5 /  18.4     38.7 /  66.4
+    primary / packets 4x4 tiles incoherent      8.3 /  14.5       4.7 /   8.7     15.1 /  23.8
+    primary / packets 16x1 coherent            26.2 /  50.5       8.1 /  12.1     34.3 /  64.7
+    shadow ordered / embreex run                6.9 /  10.5       3.0 /   4.8     13.3 /  15.0
+    shadow ordered / packets coherent          21.6 /  32.1       2.8 /   6.6     28.2 /  51.8
+    shadow ordered / packets incoherent        10.9 /  19.9       3.3 /   4.3     16.5 /  26.6
+    shadow scattered / embreex run              4.7 /   8.0       1.1 /   2.7      9.6 /  16.5
+    shadow scattered / packets coherent         2.0 /   4.2       0.6 /   1.0      5.2 /   8.6
+    shadow scattered / packets incoherent       4.3 /   8.1       1.3 /   2.2     11.2 /  17.0
+    primary 4x4 coherent / embreex run         3.41x / 3.41x     2.02x / 2.03x    2.82x / 3.60x
 
-Checked against embreex on every primary ray (4x4 tiles, 2 threads: 0 primID and 0 tfar
-mismatches on 1,048,576 rays per mesh) and every image-order shadow ray (0 occlusion
-mismatches on ~600,000 rays per mesh).  Primary rays on 4x4 tiles: 3.2x embreex on one
-thread and 3.2x on two (20k triangles, this run).
+The previous run gave 5.80x / 2.71x, 3.09x / 2.47x and 3.00x / 3.52x for the last line
+(its 1-thread embreex figure on 20k was 4.8: noise).  Checked against embreex on every
+primary ray (4x4 tiles, 2 threads: 0 primID/geomID and 0 tfar mismatches on 1,048,576
+rays per scene) and every image-order shadow ray (0 occlusion mismatches on ~600,000
+rays per scene).  The 2-thread embreex figures use a reused thread pool, like the packet
+backend's.
 
 Scenes: ``trimesh.creation.icosphere(subdivisions=5)`` (20,480 triangles) and
 ``subdivisions=8`` (1,310,720), unit radius, seen by a 1024x1024 pinhole camera at
-z = 3 (45 degree field of view).  Queries: primary rays (intersect), shadow rays
-(occluded) from the hit points toward a point light, in image order ("ordered") and
-randomly permuted ("scattered").  Every figure is the median of 5 timed runs after one
+z = 3 (45 degree field of view); and "sphere5+plane", the geometry and camera of
+``benchmarks/scenes/direct.toml`` (an icosphere of radius 0.7 resting on a 10x10
+two-triangle plane, camera at (0, 1.5, 4) looking at (0, 0.7, 0)), the issue-8 scene.  Queries: primary rays (intersect),
+shadow rays (occluded) from the hit points toward a point light, in image order
+("ordered") and randomly permuted ("scattered").  Every figure is the median of 5 timed runs after one
 warm-up, in Mrays/s, on 1 and 2 threads.  The packet timings include the argument
 validation pass.  Hits are checked against embreex on every ray of the benchmark.
 """
@@ -57,16 +62,20 @@ THREADS = (1, 2)
 LIGHT = np.array([3.0, 4.0, 5.0], np.float32)
 
 
-def camera_rays(width, height, eye=(0.0, 0.0, 3.0), fov_deg=45.0):
-    """Row-major pinhole camera rays looking down -z, unit float32 directions."""
+def camera_rays(width, height, eye=(0.0, 0.0, 3.0), look_at=(0.0, 0.0, 0.0), fov_deg=45.0):
+    """Row-major pinhole camera rays (image y down), unit float32 directions."""
+    eye, look_at = np.asarray(eye, float), np.asarray(look_at, float)
+    fwd = (look_at - eye) / np.linalg.norm(look_at - eye)
+    right = np.cross(fwd, [0.0, 1.0, 0.0])
+    right /= np.linalg.norm(right)
+    up = np.cross(right, fwd)
     half = np.tan(np.radians(fov_deg) / 2)
     ys, xs = np.mgrid[0:height, 0:width]
-    d = np.stack(
-        [((xs + 0.5) / width * 2 - 1) * half, (1 - (ys + 0.5) / height * 2) * half, -np.ones(xs.shape)],
-        axis=-1,
-    ).reshape(-1, 3)
+    sx = ((xs + 0.5) / width * 2 - 1) * half
+    sy = (1 - (ys + 0.5) / height * 2) * half
+    d = (fwd + sx[..., None] * right + sy[..., None] * up).reshape(-1, 3)
     d /= np.linalg.norm(d, axis=1, keepdims=True)
-    o = np.broadcast_to(np.asarray(eye, float), d.shape)
+    o = np.broadcast_to(eye, d.shape)
     return np.ascontiguousarray(o, dtype=np.float32), np.ascontiguousarray(d, dtype=np.float32)
 
 
@@ -93,6 +102,9 @@ def median_time(fn):
     return statistics.median(times)
 
 
+_EMBREEX_POOL = ThreadPoolExecutor(max(THREADS))  # reused, as the packet backend's workers
+
+
 def embreex_run(scene, o, d, tfar=None, query="INTERSECT", threads=1):
     """embreex run, the batch split into contiguous chunks over threads (GIL released)."""
     chunks = np.array_split(np.arange(len(o)), threads)
@@ -106,27 +118,37 @@ def embreex_run(scene, o, d, tfar=None, query="INTERSECT", threads=1):
 
     if threads == 1:
         return [one(chunks[0])]
-    with ThreadPoolExecutor(threads) as pool:
-        return list(pool.map(one, chunks))
+    return list(_EMBREEX_POOL.map(one, chunks))
 
 
-def bench_mesh(name, mesh, rows):
+def sphere_on_plane():
+    """Scene (a) of bench_frames (benchmarks/scenes/direct.toml): a 20k-triangle sphere of
+    radius 0.7 resting on a 10x10 two-triangle plane, seen from (0, 1.5, 4)."""
+    sphere = trimesh.creation.icosphere(subdivisions=5, radius=0.7)
+    sphere.apply_translation([0.0, 0.7, 0.0])
+    plane_v = np.array([[-5, 0, -5], [-5, 0, 5], [5, 0, -5], [5, 0, 5]], np.float32)
+    plane_f = np.array([[0, 1, 3], [0, 3, 2]], np.int32)  # as raylab's make_plane(segments=1)
+    return [(sphere.vertices, sphere.faces), (plane_v, plane_f)], dict(eye=(0.0, 1.5, 4.0), look_at=(0.0, 0.7, 0.0))
+
+
+def bench_mesh(name, meshes, camera, rows):
     from embreex import rtcore_scene as rtcs
     from embreex.mesh_construction import TriangleMesh
 
-    v = np.ascontiguousarray(mesh.vertices, dtype=np.float32)
-    f = np.ascontiguousarray(mesh.faces, dtype=np.int32)
+    meshes = [(np.ascontiguousarray(v, dtype=np.float32), np.ascontiguousarray(f, dtype=np.int32))
+              for v, f in meshes]
+    n_tri = sum(f.shape[0] for _, f in meshes)
     xscene = rtcs.EmbreeScene(robust=True)
-    _keep = TriangleMesh(xscene, v, f)
-    pscene = ep.PacketScene([(v, f)])
-    o, d = camera_rays(WIDTH, HEIGHT)
+    _keep = [TriangleMesh(xscene, v, f) for v, f in meshes]
+    pscene = ep.PacketScene(meshes)
+    o, d = camera_rays(WIDTH, HEIGHT, **camera)
     n = len(o)
 
     # correctness on every ray of the benchmark
     ref = embreex_run(xscene, o, d)[0]
     t, prim, geom, u, vv, ng = pscene.intersect(o, d, tile_width=WIDTH, threads=2)
     hit = prim >= 0
-    mismatch_prim = int(np.sum(prim != ref["primID"]))
+    mismatch_prim = int(np.sum((prim != ref["primID"]) | (geom != ref["geomID"])))
     mismatch_t = int(np.sum(t[hit] != ref["tfar"][hit]))
     so, sd, stfar = shadow_rays(o[hit], d[hit], t[hit], ng[hit])
     perm = np.random.default_rng(0).permutation(len(so))
@@ -137,7 +159,7 @@ def bench_mesh(name, mesh, rows):
     checks = dict(rays=n, hits=int(hit.sum()), primID_mismatches=mismatch_prim,
                   tfar_mismatches=mismatch_t, shadow_rays=len(so), occluded=int(occ.sum()),
                   occluded_mismatches=mismatch_occ)
-    print(f"{name}: {f.shape[0]} triangles; checks {checks}", flush=True)
+    print(f"{name}: {n_tri} triangles; checks {checks}", flush=True)
 
     cases = {
         "primary / embreex run": lambda th: embreex_run(xscene, o, d, threads=th),
@@ -159,7 +181,7 @@ def bench_mesh(name, mesh, rows):
         count = n if case.startswith("primary") else len(so)
         for th in THREADS:
             sec = median_time(lambda: fn(th))
-            row = dict(mesh=name, triangles=int(f.shape[0]), case=case, threads=th, rays=count,
+            row = dict(mesh=name, triangles=int(n_tri), case=case, threads=th, rays=count,
                        seconds=sec, mrays_per_s=count / sec / 1e6)
             rows.append(row)
             print(f"  {case:42s} {th} thr  {row['mrays_per_s']:7.1f} Mrays/s  ({sec * 1e3:7.1f} ms)", flush=True)
@@ -172,7 +194,9 @@ def main():
     rows, checks = [], {}
     for name, sub in (("icosphere5", 5), ("icosphere8", 8)):
         mesh = trimesh.creation.icosphere(subdivisions=sub)
-        checks[name] = bench_mesh(name, mesh, rows)
+        checks[name] = bench_mesh(name, [(mesh.vertices, mesh.faces)], {}, rows)
+    meshes, camera = sphere_on_plane()
+    checks["sphere5+plane"] = bench_mesh("sphere5+plane", meshes, camera, rows)
 
     # summary table: Mrays/s, threads 1 / 2
     print()
@@ -183,6 +207,14 @@ def main():
             vals = [r["mrays_per_s"] for r in rows if r["case"] == case and r["mesh"] == m]
             cells.append(f"{vals[0]:7.1f} / {vals[1]:7.1f}")
         print(f"{case:44s} " + "  ".join(f"{c:>17s}" for c in cells))
+    ratios = {}
+    for m in checks:
+        def rate(case, th):
+            return next(r["mrays_per_s"] for r in rows if r["case"] == case and r["mesh"] == m and r["threads"] == th)
+        ratios[m] = {th: rate("primary / packets 4x4 tiles coherent", th) / rate("primary / embreex run", th)
+                     for th in THREADS}
+    print(f"{'primary 4x4 coherent / embreex run':44s} "
+          + "  ".join(f"{ratios[m][1]:6.2f}x / {ratios[m][2]:5.2f}x" for m in checks))
 
     import embreex
     import numba
@@ -198,6 +230,7 @@ def main():
                       embreex=getattr(embreex, "__version__", "unknown"),
                       embree=ep._embree().version, library=str(ep.library_path())),
         checks=checks,
+        primary_ratio_to_embreex=ratios,
         rows=rows,
     )
     path = ROOT / "results" / "bench_packets.json"

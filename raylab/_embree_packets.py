@@ -7,32 +7,52 @@ private backend: ``raylab/trace.py`` is its only client and the only other modul
 may talk to Embree.  embreex itself is imported here only to locate its package
 directory.
 
-Measured on this machine (2 shared cores, Embree 4.4.0, ``benchmarks/bench_packets.py``,
-1024x1024 camera rays on a unit icosphere, 57% hits; Mrays/s, median of 5, ranges over
-three runs while other sessions were loading the machine, so the 2-thread column is the
-least reliable):
+Measured on this machine (2 shared cores, AVX-512, Embree 4.4.0,
+``benchmarks/bench_packets.py``: 1024x1024 camera rays on a unit icosphere, 57% hits, and
+on bench_frames' scene (a), a 20k-triangle sphere on a two-triangle plane, 59% hits;
+Mrays/s, median of 5, ranges over two runs; the host is shared and noisy, so the 2-thread
+column is the least reliable):
 
-=========================================  =================  =================
-query (threads 1 / 2)                      20k triangles      1.3M triangles
-=========================================  =================  =================
-primary, embreex ``run``                   8.1-8.7 / 15-16    4.1-5.7 / 9-11
-primary, 4x4 tiles, coherent flag          22-28 / 34-49      12-14 / 14-23
-primary, 4x4 tiles, incoherent flag        7.7-8.3 / 8-14     4.3-5.7 / 4-11
-shadow (hits in image order), embreex      6.8-7.0 / 4-11     2.4-3.6 / 2-6
-shadow (image order), coherent flag        11-21 / 17-37      4.0-5.4 / 5-8
-shadow (image order), incoherent flag      7.6-11 / 7-20      3.4-3.7 / 4-6
-shadow scattered (permuted), embreex       3.3-5.1 / 3-10     1.8-1.9 / 2-4
-shadow scattered, coherent flag            2.1-2.2 / 1-4      0.7-0.9 / 1-2
-shadow scattered, incoherent flag          3.2-4.5 / 3-8      0.7-1.9 / 1-4
-=========================================  =================  =================
+=====================================  ===============  ===============  ===============
+query (threads 1 / 2)                  20k triangles    1.3M triangles   sphere + plane
+=====================================  ===============  ===============  ===============
+primary, embreex ``run``               4.8-8.7 / 14-15  4.6-5.2 / 9-10   13.6 / 18-19
+primary, 4x4 tiles, coherent flag      28-30 / 41-49    10-14 / 18-24    39-41 / 66-68
+primary, 4x4 tiles, incoherent flag    8.2-8.3 / 15-16  4.7-5.2 / 9      15 / 23-24
+shadow (hits in image order), embreex  6.7-6.9 / 10-11  2.5-3.0 / 3-5    9-13 / 14-15
+shadow (image order), coherent flag    21-22 / 32-37    2.8-4.4 / 7-9    21-28 / 52-59
+shadow (image order), incoherent flag  11 / 17-20       3.3 / 4.3-4.6    17-18 / 27-32
+shadow scattered (permuted), embreex   4.7-5.0 / 7.5-8  1.1-1.2 / 2-3    10-11 / 17
+shadow scattered, coherent flag        2.0-2.1 / 4      0.6-0.7 / 1-1.5  4.3-5.2 / 9
+shadow scattered, incoherent flag      4.2-4.3 / 8      1.1-1.3 / 2.2    11 / 17-20
+=====================================  ===============  ===============  ===============
+
+Primary rays on 4x4 tiles against embreex ``run`` on two threads, interleaved in one
+process (27 rounds of medians of 5): 3.4x median (quartiles 3.1-4.0x) on 20k triangles,
+2.5x (2.3-3.0x) on 1.3M; 3.4-3.6x on the sphere and plane (bench runs).  Build quality
+(``rtcSetSceneBuildQuality`` low / medium / high, geometry quality high) changed neither
+the speed (within 3%) nor the hits on these scenes, so the defaults stay; 8-wide packets
+(``rtcIntersect8``, 4x2 or 8x1 tiles) were 20-30% slower than 16-wide 4x4 tiles, 8x2 and
+16x1 tiles slower too, and 8x8 super-tile orders of the 4x4 tiles much slower.
 
 Choice of query flag: ``intersect`` and ``occluded`` default to
 ``RTC_RAY_QUERY_FLAG_COHERENT`` (2-3x faster on camera rays and on shadow rays cast from
 hits in image order).  On scattered rays the coherent flag is about 2x *slower* than the
 incoherent one, which is itself on par with embreex ``run``: callers with genuinely
 scattered batches (refraction, permuted rays) pass ``coherent=False``.  Packing and
-unpacking cost about 9 ms per million rays on one thread; the argument validation pass
-about 1.4 ms per million rays.
+unpacking cost about 9 ms per million rays on one thread (about as much as the memory
+traffic of reading the rays and writing the hits here); the argument validation pass
+about 3 ms per million rays (memory-bound; splitting it over two threads measured 1-3%
+faster, within the noise, so it stays one pass).
+
+Exact ties: coherent packets resolve a ray through an edge shared by two triangles (both
+pass Embree's robust test at the same ``t``) differently from embreex's one-ray traversal,
+e.g. on every ray through the diagonal of a two-triangle plane, and at mesh vertices they
+can even give another ``t`` (an ulp off).  Hits within 2^-16 (barycentric) of an edge are
+therefore cast again alone with ``rtcIntersect1``, which is what embreex calls.
+
+Threads: the calling thread works too; chunks of packets (8 per thread) go to whichever
+worker is free, from one pool reused by every call.
 
 Conventions (identical to embreex ``EmbreeScene(robust=True).run(..., output=1)``):
 ``tnear = 0``; ``geomID`` is the mesh's index in the list given to ``PacketScene``;
@@ -52,6 +72,7 @@ the process or silently return wrong hits instead of raising, which is why
 from __future__ import annotations
 
 import ctypes
+import itertools
 import pathlib
 import threading
 from concurrent.futures import ThreadPoolExecutor
@@ -76,13 +97,25 @@ _RTC_RAY_QUERY_FLAG_COHERENT = 1 << 16
 #   [0, 16)          valid mask int[16]         (byte 0: 64-byte aligned)
 #   [16, 16 + 384)   RTCRayHit16: 21 fields x 16 used, 24 x 16 reserved (byte 64)
 #   [400, 408)       RTCIntersectArguments / RTCOccludedArguments, 32 bytes (byte 1600)
+#   [408, 432)       one-ray RTCRayHit (RTCRay 12 words + RTCHit 9, 16-aligned: 96 bytes)
 # RTCRayHit16 fields: org_x org_y org_z tnear dir_x dir_y dir_z time tfar mask id flags
 # (ray, 0-11), Ng_x Ng_y Ng_z u v primID geomID (hit, 12-18), instID, instPrimID.
 _PACKET = 16
 _ALIGN = 64
 _RAYHIT_WORDS = 24 * _PACKET
+_ONE = 408  # byte 1632, a multiple of 16 as RTCRayHit requires
 _SCRATCH_WORDS = 448  # 1792 bytes: a multiple of 64 so consecutive slices stay aligned
 _INVALID_ID = 0xFFFFFFFF
+# Hits whose barycentrics lie within this band of an edge (u, v or 1 - u - v <= band) are
+# cast again alone with rtcIntersect1: on an exact tie (a ray through an edge shared by two
+# triangles, both accepted by the robust test at the same t) the packet traversal keeps
+# another triangle than the one-ray traversal embreex uses.  Embree's robust test accepts
+# barycentrics down to about -1 ulp; 2**-16 leaves a wide margin and re-casts 36 and 52
+# rays of the 1024x1024 benchmark images (20k and 1.3M triangles): a negligible cost.
+_EDGE_BAND = 2.0**-16
+# Work split on several threads: contiguous chunks of packets, this many per thread,
+# pulled in turn by the workers (4 and 8 per thread measured alike).
+_TASKS_PER_THREAD = 8
 
 _ERR_ALIGNMENT = -1
 
@@ -157,6 +190,8 @@ class _Embree:
         ftype = c.CFUNCTYPE(None, c.c_uint64, c.c_uint64, c.c_uint64, c.c_uint64)
         self.intersect16 = ftype(c.cast(lib.rtcIntersect16, vp).value)
         self.occluded16 = ftype(c.cast(lib.rtcOccluded16, vp).value)
+        ftype1 = c.CFUNCTYPE(None, c.c_uint64, c.c_uint64, c.c_uint64)
+        self.intersect1 = ftype1(c.cast(lib.rtcIntersect1, vp).value)
 
     def check(self, what: str) -> None:
         """Raise RuntimeError if the device recorded an error on this thread."""
@@ -273,113 +308,193 @@ _RAY_ERRORS = {
 def _init_scratch(words, query_flags):  # pragma: no cover - numba
     """Constant words of a packet, written once per kernel call.
 
-    Embree reads but never writes tnear, time, mask, id and flags, nor the
-    arguments struct, so they stay valid for every packet cast from this scratch.
+    Embree reads but never writes tnear, time, mask, id and flags, nor the arguments
+    struct, so they stay valid for every packet cast from this scratch.  The valid mask
+    starts all active; edge packets rewrite it and the next full packet restores it.
     """
     for k in range(words.shape[0]):
         words[k] = np.uint32(0)
     for lane in range(16):
+        words[lane] = np.uint32(0xFFFFFFFF)  # valid: -1, every lane active
         words[16 + 9 * 16 + lane] = np.uint32(0xFFFFFFFF)  # mask: every geometry
     words[400] = np.uint32(query_flags)  # RTCIntersectArguments.flags
     words[401] = np.uint32(0xFFFFFFFF)  # .feature_mask = RTC_FEATURE_FLAG_ALL
     # words 402-407: context, filter, intersect pointers = NULL
+    words[_ONE + 9] = np.uint32(0xFFFFFFFF)  # one-ray RTCRayHit: mask
 
 
 @njit(nogil=True, cache=True)
-def _packet_lanes(idx, iw, p, n, width, height, tiles_x):  # pragma: no cover - numba
-    """Ray index of each lane of packet p (-1: inactive) and the valid mask; True if full.
-
-    width == 0: rays p*16 .. p*16+15.  width > 0: the 4x4 tile (p % tiles_x, p //
-    tiles_x) of a row-major image, lane = 4 * row_in_tile + column_in_tile.
-    """
-    if width == 0:
-        first = p * 16
-        full = first + 16 <= n
-        for lane in range(16):
-            idx[lane] = first + lane
-        if not full:
-            for lane in range(16):
-                if first + lane >= n:
-                    idx[lane] = -1
-    else:
-        ty = p // tiles_x
-        tx = p - ty * tiles_x
-        x0 = tx * 4
-        y0 = ty * 4
-        first = y0 * width + x0
-        full = x0 + 4 <= width and y0 + 4 <= height
-        for lane in range(16):
-            idx[lane] = first + (lane >> 2) * width + (lane & 3)
-        if not full:
-            for lane in range(16):
-                if x0 + (lane & 3) >= width or y0 + (lane >> 2) >= height:
-                    idx[lane] = -1
-    for lane in range(16):
-        iw[lane] = -1 if idx[lane] >= 0 else 0  # valid mask: -1 active, 0 inactive
-    return full
+def _edge_lanes(idx, iw, first, stride, x0, y0, n, width, height):  # pragma: no cover - numba
+    """Ray index of each lane of a partial packet (-1: inactive) and its valid mask."""
+    for r in range(4):
+        for c in range(4):
+            lane = 4 * r + c
+            if width == 0:
+                ok = first + lane < n
+            else:
+                ok = x0 + c < width and y0 + r < height
+            idx[lane] = first + r * stride + c if ok else -1
+            iw[lane] = -1 if ok else 0  # valid mask: -1 active, 0 inactive
 
 
 @njit(nogil=True, cache=True)
-def _pack_rays(fw, idx, origins, directions, tfar, has_tfar):  # pragma: no cover - numba
-    """org, dir, tfar of the 16 lanes; inactive lanes copy lane 0 (always active)."""
+def _pack_partial(fw, idx, of, df, tfar, has_tfar):  # pragma: no cover - numba
+    """org, dir, tfar of a partial packet; inactive lanes copy lane 0 (always active)."""
     for lane in range(16):
-        i = idx[lane]
-        j = i if i >= 0 else idx[0]
-        r = 16 + lane
-        fw[r] = origins[j, 0]
-        fw[r + 16] = origins[j, 1]
-        fw[r + 32] = origins[j, 2]
-        fw[r + 64] = directions[j, 0]
-        fw[r + 80] = directions[j, 1]
-        fw[r + 96] = directions[j, 2]
-        fw[r + 128] = tfar[j] if has_tfar else np.float32(np.inf)
+        j = idx[lane] if idx[lane] >= 0 else idx[0]
+        q = 16 + lane
+        fw[q] = of[3 * j]
+        fw[q + 16] = of[3 * j + 1]
+        fw[q + 32] = of[3 * j + 2]
+        fw[q + 64] = df[3 * j]
+        fw[q + 80] = df[3 * j + 1]
+        fw[q + 96] = df[3 * j + 2]
+        fw[q + 128] = tfar[j] if has_tfar else np.float32(np.inf)
+
+
+@njit(nogil=True, cache=True)
+def _recast(fn1, scene, scratch, one_addr, i, of, df, tfar, has_tfar, t, prim, geom, u, v, ngf):  # pragma: no cover
+    """Cast ray i alone (rtcIntersect1 with NULL arguments, as embreex) and store its hit."""
+    iw = scratch.view(np.int32)
+    fw = scratch.view(np.float32)
+    fw[_ONE] = of[3 * i]
+    fw[_ONE + 1] = of[3 * i + 1]
+    fw[_ONE + 2] = of[3 * i + 2]
+    fw[_ONE + 4] = df[3 * i]
+    fw[_ONE + 5] = df[3 * i + 1]
+    fw[_ONE + 6] = df[3 * i + 2]
+    fw[_ONE + 8] = tfar[i] if has_tfar else np.float32(np.inf)
+    iw[_ONE + 17] = -1  # primID
+    iw[_ONE + 18] = -1  # geomID
+    fn1(scene, one_addr, np.uint64(0))
+    g = iw[_ONE + 18]
+    miss = g == -1
+    zero = np.float32(0.0)
+    t[i] = np.float32(np.inf) if miss else fw[_ONE + 8]
+    prim[i] = iw[_ONE + 17]
+    geom[i] = g
+    u[i] = zero if miss else fw[_ONE + 15]
+    v[i] = zero if miss else fw[_ONE + 16]
+    ngf[3 * i] = zero if miss else fw[_ONE + 12]
+    ngf[3 * i + 1] = zero if miss else fw[_ONE + 13]
+    ngf[3 * i + 2] = zero if miss else fw[_ONE + 14]
 
 
 @njit(nogil=True, cache=True)
 def _intersect_kernel(
-    fn, scene, query_flags, scratch, p_begin, p_end, width,
+    fn, fn1, scene, query_flags, scratch, p_begin, p_end, width,
     origins, directions, tfar, has_tfar, t, prim, geom, u, v, ng,
 ):  # pragma: no cover - numba
-    """Cast packets [p_begin, p_end) with rtcIntersect16; -1 if scratch is misaligned."""
+    """Cast packets [p_begin, p_end) with rtcIntersect16; -1 if scratch is misaligned,
+    else the number of rays cast again alone.
+
+    Packet p is the 4x4 tile (p % tiles_x, p //
+    tiles_x) of a row-major image of `width` (lane = 4 * row + column), or rays p*16 ..
+    p*16+15 when width == 0.  Full packets are packed and unpacked straight from the
+    inputs and outputs (the hot path, inlined here: helper calls measured ~10% slower).
+    A hit within _EDGE_BAND of an edge of its triangle is cast again alone with fn1 =
+    rtcIntersect1, as embreex casts it: packet and one-ray traversals break exact ties
+    (a ray through an edge or vertex shared by several triangles) differently.
+    """
     base = np.uint64(scratch.ctypes.data)
-    if base % np.uint64(64) != np.uint64(0) or scratch.shape[0] < 408:
+    if base % np.uint64(64) != np.uint64(0) or scratch.shape[0] < _SCRATCH_WORDS:
         return -1
-    words = scratch
     iw = scratch.view(np.int32)
     fw = scratch.view(np.float32)
     valid_addr = base
     rayhit_addr = base + np.uint64(64)
     args_addr = base + np.uint64(1600)
+    one_addr = base + np.uint64(4 * _ONE)
     n = origins.shape[0]
     height = n // width if width > 0 else 0
     tiles_x = (width + 3) // 4
-    _init_scratch(words, query_flags)
+    of = origins.reshape(-1)
+    df = directions.reshape(-1)
+    ngf = ng.reshape(-1)
+    _init_scratch(scratch, query_flags)
     idx = np.empty(16, dtype=np.int64)
     inf = np.float32(np.inf)
     zero = np.float32(0.0)
+    one = np.float32(1.0)
+    band = np.float32(_EDGE_BAND)
+    recast = 0
+    restore = False  # the valid mask holds a partial packet's lanes
     for p in range(p_begin, p_end):
-        full = _packet_lanes(idx, iw, p, n, width, height, tiles_x)
-        _pack_rays(fw, idx, origins, directions, tfar, has_tfar)
-        for lane in range(16):
-            iw[16 + 17 * 16 + lane] = -1  # primID = RTC_INVALID_GEOMETRY_ID
-            iw[16 + 18 * 16 + lane] = -1  # geomID: Embree writes hits only
+        if width > 0:
+            ty = p // tiles_x
+            tx = p - ty * tiles_x
+            x0 = tx * 4
+            y0 = ty * 4
+            first = y0 * width + x0
+            stride = width
+            full = x0 + 4 <= width and y0 + 4 <= height
+        else:
+            x0 = 0
+            y0 = 0
+            first = p * 16
+            stride = 4
+            full = first + 16 <= n
+        if full:
+            if restore:
+                for lane in range(16):
+                    iw[lane] = -1
+                restore = False
+            for r in range(4):
+                row = first + r * stride
+                for c in range(4):
+                    q = 16 + 4 * r + c
+                    j = row + c
+                    fw[q] = of[3 * j]
+                    fw[q + 16] = of[3 * j + 1]
+                    fw[q + 32] = of[3 * j + 2]
+                    fw[q + 64] = df[3 * j]
+                    fw[q + 80] = df[3 * j + 1]
+                    fw[q + 96] = df[3 * j + 2]
+                    fw[q + 128] = tfar[j] if has_tfar else inf
+                    iw[q + 17 * 16] = -1  # primID = RTC_INVALID_GEOMETRY_ID
+                    iw[q + 18 * 16] = -1  # geomID: Embree writes hits only
+        else:
+            _edge_lanes(idx, iw, first, stride, x0, y0, n, width, height)
+            restore = True
+            _pack_partial(fw, idx, of, df, tfar, has_tfar)
+            for lane in range(16):
+                iw[16 + 17 * 16 + lane] = -1
+                iw[16 + 18 * 16 + lane] = -1
         fn(valid_addr, scene, rayhit_addr, args_addr)
-        for lane in range(16):
-            i = idx[lane]
-            if not full and i < 0:
-                continue
-            r = 16 + lane
-            g = iw[r + 18 * 16]
-            miss = g == -1
-            t[i] = inf if miss else fw[r + 8 * 16]
-            prim[i] = iw[r + 17 * 16]  # still -1 on a miss
-            geom[i] = g
-            u[i] = zero if miss else fw[r + 15 * 16]
-            v[i] = zero if miss else fw[r + 16 * 16]
-            ng[i, 0] = zero if miss else fw[r + 12 * 16]
-            ng[i, 1] = zero if miss else fw[r + 13 * 16]
-            ng[i, 2] = zero if miss else fw[r + 14 * 16]
-    return 0
+        edge = False
+        for r in range(4):
+            row = first + r * stride
+            for c in range(4):
+                q = 16 + 4 * r + c
+                if not full and idx[q - 16] < 0:
+                    continue
+                i = row + c
+                g = iw[q + 18 * 16]
+                miss = g == -1
+                hu = fw[q + 15 * 16]
+                hv = fw[q + 16 * 16]
+                edge |= not miss and (hu <= band or hv <= band or one - hu - hv <= band)
+                t[i] = inf if miss else fw[q + 8 * 16]
+                prim[i] = iw[q + 17 * 16]  # still -1 on a miss
+                geom[i] = g
+                u[i] = zero if miss else hu
+                v[i] = zero if miss else hv
+                ngf[3 * i] = zero if miss else fw[q + 12 * 16]
+                ngf[3 * i + 1] = zero if miss else fw[q + 13 * 16]
+                ngf[3 * i + 2] = zero if miss else fw[q + 14 * 16]
+        if edge:  # rare: cast this packet's hits near an edge again, one by one
+            for r in range(4):
+                for c in range(4):
+                    q = 16 + 4 * r + c
+                    if not full and idx[q - 16] < 0:
+                        continue
+                    hu = fw[q + 15 * 16]
+                    hv = fw[q + 16 * 16]
+                    if iw[q + 18 * 16] != -1 and (hu <= band or hv <= band or one - hu - hv <= band):
+                        recast += 1
+                        _recast(fn1, scene, scratch, one_addr, first + r * stride + c,
+                                of, df, tfar, has_tfar, t, prim, geom, u, v, ngf)
+    return recast
 
 
 @njit(nogil=True, cache=True)
@@ -387,11 +502,14 @@ def _occluded_kernel(
     fn, scene, query_flags, scratch, p_begin, p_end, width,
     origins, directions, tfar, has_tfar, hit,
 ):  # pragma: no cover - numba
-    """Cast packets [p_begin, p_end) with rtcOccluded16; hit[i] = True where occluded."""
+    """Cast packets [p_begin, p_end) (laid out as in _intersect_kernel) with rtcOccluded16.
+
+    hit[i] = True where ray i is occluded (Embree sets its tfar to -inf); -1 if scratch is
+    misaligned, else 0.  Occlusion is a yes/no answer: ties need no re-cast.
+    """
     base = np.uint64(scratch.ctypes.data)
-    if base % np.uint64(64) != np.uint64(0) or scratch.shape[0] < 408:
+    if base % np.uint64(64) != np.uint64(0) or scratch.shape[0] < _SCRATCH_WORDS:
         return -1
-    words = scratch
     iw = scratch.view(np.int32)
     fw = scratch.view(np.float32)
     valid_addr = base
@@ -400,17 +518,56 @@ def _occluded_kernel(
     n = origins.shape[0]
     height = n // width if width > 0 else 0
     tiles_x = (width + 3) // 4
-    _init_scratch(words, query_flags)
+    of = origins.reshape(-1)
+    df = directions.reshape(-1)
+    _init_scratch(scratch, query_flags)
     idx = np.empty(16, dtype=np.int64)
+    inf = np.float32(np.inf)
+    restore = False
     for p in range(p_begin, p_end):
-        full = _packet_lanes(idx, iw, p, n, width, height, tiles_x)
-        _pack_rays(fw, idx, origins, directions, tfar, has_tfar)
+        if width > 0:
+            ty = p // tiles_x
+            tx = p - ty * tiles_x
+            x0 = tx * 4
+            y0 = ty * 4
+            first = y0 * width + x0
+            stride = width
+            full = x0 + 4 <= width and y0 + 4 <= height
+        else:
+            x0 = 0
+            y0 = 0
+            first = p * 16
+            stride = 4
+            full = first + 16 <= n
+        if full:
+            if restore:
+                for lane in range(16):
+                    iw[lane] = -1
+                restore = False
+            for r in range(4):
+                row = first + r * stride
+                for c in range(4):
+                    q = 16 + 4 * r + c
+                    j = row + c
+                    fw[q] = of[3 * j]
+                    fw[q + 16] = of[3 * j + 1]
+                    fw[q + 32] = of[3 * j + 2]
+                    fw[q + 64] = df[3 * j]
+                    fw[q + 80] = df[3 * j + 1]
+                    fw[q + 96] = df[3 * j + 2]
+                    fw[q + 128] = tfar[j] if has_tfar else inf
+        else:
+            _edge_lanes(idx, iw, first, stride, x0, y0, n, width, height)
+            restore = True
+            _pack_partial(fw, idx, of, df, tfar, has_tfar)
         fn(valid_addr, scene, ray_addr, args_addr)
-        for lane in range(16):
-            i = idx[lane]
-            if not full and i < 0:
-                continue
-            hit[i] = fw[16 + 8 * 16 + lane] == -np.inf  # Embree sets tfar = -inf
+        for r in range(4):
+            row = first + r * stride
+            for c in range(4):
+                q = 16 + 4 * r + c
+                if not full and idx[q - 16] < 0:
+                    continue
+                hit[row + c] = fw[q + 8 * 16] == -inf
     return 0
 
 
@@ -468,35 +625,53 @@ def _packet_count(n, width):
 _POOLS: dict[int, ThreadPoolExecutor] = {}
 
 
-def _pool(threads: int) -> ThreadPoolExecutor:
+def _pool(workers: int) -> ThreadPoolExecutor:
+    """The process-wide pool of `workers` threads (created once, reused by every call)."""
     with _LOCK:
-        pool = _POOLS.get(threads)
+        pool = _POOLS.get(workers)
         if pool is None:
-            pool = _POOLS[threads] = ThreadPoolExecutor(threads, thread_name_prefix="raylab-embree")
+            pool = _POOLS[workers] = ThreadPoolExecutor(workers, thread_name_prefix="raylab-embree")
         return pool
 
 
-def _run_chunks(kernel, fn, scene, flags, n_packets, threads, width, rest):
-    """Split packets into chunks (a few per thread), each with its own aligned scratch."""
+def _run_chunks(kernel, fns, scene, flags, n_packets, threads, width, rest):
+    """Cast all packets on `threads` workers; returns the kernels' summed codes (>= 0).
+
+    Contiguous chunks (_TASKS_PER_THREAD per thread) pulled in turn by the workers: the
+    calling thread is one of them (the others come from a reused pool), so a slow or
+    preempted core simply takes fewer chunks.  Each worker has its own aligned scratch.
+    """
     if n_packets == 0:
-        return
-    n_chunks = 1 if threads == 1 else min(n_packets, threads * 4)
-    bounds = np.linspace(0, n_packets, n_chunks + 1).astype(np.int64)
-    scratch = _aligned_words(_SCRATCH_WORDS * n_chunks)
-    slices = [scratch[k * _SCRATCH_WORDS : (k + 1) * _SCRATCH_WORDS] for k in range(n_chunks)]
+        return 0
+    n_tasks = 1 if threads == 1 else min(n_packets, threads * _TASKS_PER_THREAD)
+    bounds = np.linspace(0, n_packets, n_tasks + 1).astype(np.int64).tolist()
+    n_workers = min(threads, n_tasks)
+    scratch = _aligned_words(_SCRATCH_WORDS * n_workers)
+    slices = [scratch[k * _SCRATCH_WORDS : (k + 1) * _SCRATCH_WORDS] for k in range(n_workers)]
     for s in slices:  # checked here too: a misaligned packet segfaults inside Embree
         if s.ctypes.data % _ALIGN:
             raise RuntimeError("packet scratch is not 64-byte aligned")
+    tasks = itertools.count()  # next() is atomic under the GIL
 
-    def job(k):
-        return kernel(fn, scene, flags, slices[k], bounds[k], bounds[k + 1], width, *rest)
+    def worker(w):
+        total = 0
+        for k in tasks:
+            if k >= n_tasks:
+                break
+            code = kernel(*fns, scene, flags, slices[w], bounds[k], bounds[k + 1], width, *rest)
+            if code < 0:
+                return code
+            total += code
+        return total
 
-    if n_chunks == 1:
-        codes = [job(0)]
-    else:
-        codes = list(_pool(threads).map(job, range(n_chunks)))
-    if any(c != 0 for c in codes):
+    futures = [_pool(n_workers - 1).submit(worker, w) for w in range(1, n_workers)]
+    try:
+        codes = [worker(0)]
+    finally:
+        codes += [f.result() for f in futures]  # never return while a worker still writes
+    if any(c < 0 for c in codes):
         raise RuntimeError("packet kernel refused a misaligned scratch buffer")
+    return sum(codes)
 
 
 # --- the scene --------------------------------------------------------------------------
@@ -621,6 +796,12 @@ class PacketScene:
         -----
         Hits are identical to embreex ``EmbreeScene(robust=True).run(..., output=1)``:
         same primID/geomID and the same float32 ``tfar`` (bit for bit) on every ray.
+        Packets break exact ties (a ray through an edge or vertex shared by several
+        triangles) differently from embreex's one-ray traversal, so every hit with
+        ``min(u, v, 1 - u - v) <= 2**-16`` is cast again alone with ``rtcIntersect1``
+        (a few tens of rays per million on the benchmark scenes).  Ties away from edges
+        (duplicate or overlapping coplanar faces) may still report the other face, at
+        the same ``t``.
 
         References
         ----------
@@ -636,8 +817,9 @@ class PacketScene:
         v = np.empty(n, dtype=np.float32)
         ng = np.empty((n, 3), dtype=np.float32)
         flags = _RTC_RAY_QUERY_FLAG_COHERENT if coherent else _RTC_RAY_QUERY_FLAG_INCOHERENT
+        fns = (self._emb.intersect16, self._emb.intersect1)
         _run_chunks(
-            _intersect_kernel, self._emb.intersect16, scene, flags, _packet_count(n, width),
+            _intersect_kernel, fns, scene, flags, _packet_count(n, width),
             int(threads), width, (o, d, tf, has_tfar, t, prim, geom, u, v, ng),
         )
         return t, prim, geom, u, v, ng
@@ -674,7 +856,7 @@ class PacketScene:
         hit = np.empty(n, dtype=np.bool_)
         flags = _RTC_RAY_QUERY_FLAG_COHERENT if coherent else _RTC_RAY_QUERY_FLAG_INCOHERENT
         _run_chunks(
-            _occluded_kernel, self._emb.occluded16, scene, flags, _packet_count(n, width),
+            _occluded_kernel, (self._emb.occluded16,), scene, flags, _packet_count(n, width),
             int(threads), width, (o, d, tf, has_tfar, hit),
         )
         return hit

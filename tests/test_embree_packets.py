@@ -270,8 +270,10 @@ def test_output_dtypes_shapes_and_empty_batch(sphere):
         t, prim, geom, u, v, ng = scene.intersect(o, d)
         assert (t.dtype, prim.dtype, geom.dtype, u.dtype, v.dtype, ng.dtype) == (
             np.float32, np.int32, np.int32, np.float32, np.float32, np.float32)
-        # the icosphere's vertices lie on the unit sphere: the faceted surface is inside it
-        assert 4.0 <= t[0] < 4.01 and prim[0] >= 0 and geom[0] == 0
+        # the icosphere's vertices lie on the unit sphere: the faceted surface is inside it.
+        # This ray goes through the vertex (0, 0, 1), where Embree's float32 t may fall an
+        # ulp short of 4 (embreex reports 3.9999998): allow a few ulps.
+        assert 4.0 - 4 * np.spacing(np.float32(4.0)) <= t[0] < 4.01 and prim[0] >= 0 and geom[0] == 0
         assert t[1] == np.inf and prim[1] == -1 and geom[1] == -1
         occ = scene.occluded(o, d)
         assert occ.dtype == np.bool_ and occ.tolist() == [True, False]
@@ -422,11 +424,33 @@ def test_scratch_alignment_checked_in_kernel(sphere):
            np.full(n, 7, np.float32), np.full(n, 7, np.float32), np.full((n, 3), 7, np.float32)]
     with ep.PacketScene([sphere]) as scene:
         code = ep._intersect_kernel(
-            scene._emb.intersect16, scene._handle(), 0, misaligned, 0, 1, 0,
+            scene._emb.intersect16, scene._emb.intersect1, scene._handle(), 0, misaligned, 0, 1, 0,
             o, d, np.empty(1, np.float32), False, *out)
         assert code == -1
         assert np.all(out[1] == 7)  # nothing was written: Embree was not called
         code = ep._intersect_kernel(
-            scene._emb.intersect16, scene._handle(), 0, words[: ep._SCRATCH_WORDS], 0, 1, 0,
-            o, d, np.empty(1, np.float32), False, *out)
-        assert code == 0 and np.all(out[1] >= 0)
+            scene._emb.intersect16, scene._emb.intersect1, scene._handle(), 0, words[: ep._SCRATCH_WORDS],
+            0, 1, 0, o, d, np.empty(1, np.float32), False, *out)
+        assert code >= 0 and np.all(out[1] >= 0)
+
+
+def test_shared_edge_ties_resolved_as_embreex():
+    """Rays exactly through the diagonal shared by a quad's two triangles.
+
+    Both triangles pass Embree's robust test at the same t there; coherent packets keep
+    another triangle than embreex's one-ray traversal (on every such ray, measured), so
+    the backend casts hits near an edge again alone.  Expected: embreex's triangle on
+    every ray, whatever the packet shape or flag.
+    """
+    v = np.array([[-5, 0, -5], [5, 0, -5], [5, 0, 5], [-5, 0, 5]], np.float32)
+    f = np.array([[0, 2, 1], [0, 3, 2]], np.int32)  # diagonal (-5, 0, -5)-(5, 0, 5)
+    x = (np.random.default_rng(5).integers(-4000, 4000, 1024) / 1024).astype(np.float32)
+    o = np.stack([x, np.ones_like(x), x], axis=1)  # above the diagonal x = z (exact in float32)
+    d = np.tile(np.float32([0.0, -1.0, 0.0]), (x.size, 1))
+    ref = _reference_hits([(v, f)], o, d)
+    assert np.all(ref["primID"] >= 0)
+    with ep.PacketScene([(v, f)]) as scene:
+        for kw in (dict(), dict(tile_width=32), dict(coherent=False), dict(threads=2, tile_width=64)):
+            ours = scene.intersect(o, d, **kw)
+            assert _assert_same_hits(ours, ref) == 0
+            np.testing.assert_array_equal(ours[0], np.float32(1.0))  # t = 1 to the plane y = 0
