@@ -264,6 +264,7 @@ class _Frame:
                 )
             # per object and side (front, back): transparency t and the index of refraction per RGB
             self.transparency = np.array([o.transparency for o in self.objects], dtype=np.float64).reshape(-1, 2)
+            self.sided_transparency = bool(np.any(self.transparency[:, 0] != self.transparency[:, 1]))
             self.ior_rgb = np.array(
                 [[np.broadcast_to(np.asarray(ior, dtype=np.float64), (3,)) for ior in o.ior] for o in self.objects]
             ).reshape(-1, 2, 3)
@@ -466,6 +467,8 @@ def _transmitted_visibility(frame, origins, directions, tfar):
 
 def _hit_transparency(frame, hits, directions, idx):
     """Transparency t of the material on the side each hit ``idx`` sees (1 = opaque)."""
+    if not frame.sided_transparency:  # front and back alike: the side needs no dot product
+        return frame.transparency[hits.geom[idx], 0]
     back = vectors.dot(directions[idx], hits.ng[idx]) > 0
     return frame.transparency[hits.geom[idx], back.astype(np.int64)]
 
@@ -495,7 +498,6 @@ def _shade(frame, hits, directions, idx, out):
 def _shade_object(frame, obj, side, hits, directions, sel, out):
     """Colour of the hits ``sel`` of one object side, written to ``out[sel]``."""
     sign = -1.0 if (side == 1 and frame.scene.light_model.two_side) else 1.0
-    local_face = hits.prim[sel].astype(np.int64)
     shadows = [frame.plan.lights[li].shadows for li in frame.active]
     local_viewer = frame.scene.light_model.local_viewer
     # shadow rays leave from ``source`` (points, geometric normals, error bounds) at rows ``rows``
@@ -518,7 +520,7 @@ def _shade_object(frame, obj, side, hits, directions, sel, out):
                                       directions[sel] if local_viewer else frame.backward,
                                       normal_sign=sign, wo_from_rays=local_viewer)
     elif obj.shading == "gouraud":
-        tri = obj.faces[local_face]
+        tri = obj.faces[hits.prim[sel]]
         base_v, direct_v = _cached_lighting(frame, obj, side, "vertex", np.unique(tri))
         w = np.stack([1 - hits.u[sel] - hits.v[sel], hits.u[sel], hits.v[sel]], axis=1)[:, :, None]
         if not any(shadows):  # GL: clamp at the vertices, then interpolate
@@ -530,6 +532,7 @@ def _shade_object(frame, obj, side, hits, directions, sel, out):
             np.empty((0, sel.size, 3))
         lit = vectors.any_positive(direct)
     else:  # flat
+        local_face = hits.prim[sel].astype(np.int64)
         base_f, direct_f = _cached_lighting(frame, obj, side, "face", np.unique(local_face))
         base = base_f[local_face]
         direct = direct_f[:, local_face]

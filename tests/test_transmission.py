@@ -365,3 +365,27 @@ def test_dispersion_changes_the_image_and_stays_finite(bench):
     # the red channel (ior 1.5) is the same path as the plain render's
     np.testing.assert_allclose(spread.image[..., 0], plain.image[..., 0], atol=1e-6)
     assert diff[..., 2].max() > diff[..., 1].max() * 0.5 > 0
+
+
+@pytest.mark.parametrize("mode", MODES)
+def test_a_side_sees_its_own_transparency(mode):
+    """A pane opaque in front (t = 1) and transparent behind (t = 0.3): seen from the front it is
+    the all-opaque pane's image, seen from behind the all-transparent one's (same colours)."""
+    colours = {"ambient": [0.3, 0.1, 0.1], "diffuse": [0.7, 0.2, 0.2], "specular": BLACK}
+
+    def pane(front_t, back_t, facing):
+        return {"name": "pane", "shape": {"type": "plane", "size": [1.6, 1.6]},
+                "rotate_deg": [90.0 if facing == "front" else -90.0, 0.0, 0.0], "translate": [0.0, 0.0, 0.5],
+                "material": {**colours, "transparency": front_t, "ior": 1.0},
+                "back_material": {**colours, "transparency": back_t, "ior": 1.0}, "shading": "flat"}
+
+    opts = {"transmission": mode, "shadows": False}
+    for facing in ("front", "back"):
+        sided = render(_scene([_wall(), pane(1.0, 0.3, facing)], render_opts=opts))
+        seen_t = 1.0 if facing == "front" else 0.3
+        uniform = render(_scene([_wall(), pane(seen_t, seen_t, facing)], render_opts=opts))
+        on_pane = sided.object_id == 1
+        assert on_pane.sum() > 100
+        np.testing.assert_array_equal(sided.image, uniform.image)
+        through = sided.stats["rays"]["transmission"] + sided.stats["rays"]["refraction"]
+        assert (through == 0) == (facing == "front")
