@@ -40,8 +40,8 @@ def _ior_table(frame, channel):
 
 def _dispersive(frame, geom):
     """Whether any object hit has an index that differs between RGB channels."""
-    rgb = frame.ior_rgb[np.unique(geom)]
-    return bool(np.any(rgb != rgb[..., :1]))
+    dispersive = np.any(frame.ior_rgb != frame.ior_rgb[..., :1], axis=(1, 2))  # per object
+    return bool(dispersive.any() and dispersive[geom].any())
 
 
 def _continue(frame, origins_p, ng, error, directions, kind, depth, channel, media):
