@@ -7,10 +7,24 @@ test reference:
   ``ng`` the float64 face normal, ``error = γ (‖p‖∞ + extent(face))``;
 - ``phong_normals``: ``raylab.shading.interpolation.phong_normals``;
 - ``shadow_rays``: the origins, directions and ``tfar`` of shadow rays toward a positional
-  light, as ``raylab.render._shadow_visibility`` builds them with ``trace.offset_origins``.
+  light, as ``raylab.render._shadow_visibility`` builds them with ``trace.offset_origins``;
+- ``camera_directions``: ``raylab.scene.camera.camera_rays``' directions;
+- ``pack_rays``: the float32 rays handed to Embree, degenerate rays made null.
 
-Serial loops: numba's parallel launch costs more than these passes (measured 8 ms per batch
-with a busy second core); the ray casting around them is what runs on both cores.
+Serial loops (but ``camera_directions`` and ``refine_parallel``): numba's parallel launch costs
+more than these passes (measured 8 ms per batch with a busy second core); the ray casting
+around them is what runs on both cores.
+
+What keeps the loops fast: the three components are unrolled by hand; branches are selects
+(``a if c else b``) and a running maximum is ``m = a if a > m else m`` (``vmaxpd``, NaN skipped
+as by ``if a > m``); invariants are hoisted (one shared origin, one sub-pixel offset per row get
+their own loop instead of a runtime step or a modulo); ``(n, 3)`` arrays are checked to have 3
+columns before the loop (``_check3``) so LLVM sees constant strides. (``shadow_rays`` would
+vectorise with numba's internal ``noalias`` flag, about 2 ns per ray faster; that is not worth
+depending on numba's compiler internals.) Each element's arithmetic is the plain loop's, in the same order, without
+``fastmath`` (no FMA contraction), so outputs are bit for bit those of the plain loops.
+``refine`` and ``phong_normals`` stay scalar on purpose: AVX-512 gathers (slow on this CPU's
+microcode) made them slower than scalar loads.
 """
 
 from __future__ import annotations
@@ -20,12 +34,25 @@ import math
 import numba
 import numpy as np
 
+
 _JIT = dict(cache=True, nogil=True, fastmath=False, error_model="numpy")
+
+
+@numba.njit(**_JIT)
+def _check3(a):
+    if a.shape[1] != 3:  # lets LLVM use the constant row stride in the caller's loop
+        raise ValueError("expected (n, 3) arrays")
 
 
 @numba.njit(**_JIT)
 def refine(t, prim, geom, u, v, face_offset, faces, vertices, face_normals, face_extent, gamma,
            t_out, position, ng, uu, vv, face_out, error):
+    """Refined hits of Embree's answers (the formula is the module docstring's).
+
+    Row ``i`` hits face ``f = face_offset[geom] + prim`` (``prim < 0``: a miss, written
+    ``t = inf``, ``face = -1`` and zeros); ``position = (1 − u − v) v0 + u v1 + v v2`` in float64,
+    ``ng`` the face normal, ``error = γ (‖position‖∞ + face_extent[f])``.
+    """
     n = t.shape[0]
     for i in range(n):
         p = prim[i]
@@ -96,50 +123,110 @@ def phong_normals(vertex_normals, faces, face, u, v, rows, face_normals, out):
 def shadow_rays(points, ng, error, index, light, light_short, gamma, origins, directions, tfar):
     """Shadow rays toward a positional light from the points ``index`` (float32 out, for Embree).
 
-    origin = p + sign(ng·(L − p)) · error · ng; direction = L − origin;
+    origin = p + sign(ng·(L − p)) · error · ng (sign +1 where ng·(L − p) >= 0); direction = L − origin;
     tfar = 1 − short / |direction| with short = γ (‖L‖∞ + ‖origin‖∞), 0 when |direction| <= short.
     """
+    _check3(points)
+    _check3(ng)
+    _check3(origins)
+    _check3(directions)
+    lx = light[0]
+    ly = light[1]
+    lz = light[2]
     for i in range(index.shape[0]):
         j = index[i]
-        s = 0.0
-        for k in range(3):
-            s += (light[k] - points[j, k]) * ng[j, k]
-        side = 1.0 if s >= 0.0 else -1.0
-        mag = 0.0
-        dd = 0.0
-        for k in range(3):
-            o = points[j, k] + side * error[j] * ng[j, k]
-            d = light[k] - o
-            origins[i, k] = o
-            directions[i, k] = d
-            dd += d * d
-            if abs(o) > mag:
-                mag = abs(o)
-        distance = math.sqrt(dd)
+        px = points[j, 0]
+        py = points[j, 1]
+        pz = points[j, 2]
+        nx = ng[j, 0]
+        ny = ng[j, 1]
+        nz = ng[j, 2]
+        s = (lx - px) * nx + (ly - py) * ny + (lz - pz) * nz
+        push = (1.0 if s >= 0.0 else -1.0) * error[j]
+        ox = px + push * nx
+        oy = py + push * ny
+        oz = pz + push * nz
+        dx = lx - ox
+        dy = ly - oy
+        dz = lz - oz
+        origins[i, 0] = ox
+        origins[i, 1] = oy
+        origins[i, 2] = oz
+        directions[i, 0] = dx
+        directions[i, 1] = dy
+        directions[i, 2] = dz
+        ax = abs(ox)
+        ay = abs(oy)
+        az = abs(oz)
+        mag = ax if ax > 0.0 else 0.0  # a NaN component is skipped
+        mag = ay if ay > mag else mag
+        mag = az if az > mag else mag
+        distance = math.sqrt(dx * dx + dy * dy + dz * dz)
         short = gamma * (light_short + mag)
         tfar[i] = 1.0 - short / distance if distance > short else 0.0
+
+
+@numba.njit(**_JIT)
+def _camera_row(s, r, row, offsets, ro, width, height, aspect_tan, tan_half, right, up, forward, out):
+    cols = out.shape[2]
+    r0, r1, r2 = right[0], right[1], right[2]
+    u0, u1, u2 = up[0], up[1], up[2]
+    f0, f1, f2 = forward[0], forward[1], forward[2]
+    if offsets.shape[2] == 1:  # one offset for the row: y and its terms are invariant
+        ox = offsets[s, ro, 0, 0]
+        oy = offsets[s, ro, 0, 1]
+        y = (1.0 - 2.0 * (row + oy) / height) * tan_half
+        yu0, yu1, yu2 = y * u0, y * u1, y * u2
+        for c in range(cols):
+            x = (2.0 * (c + ox) / width - 1.0) * aspect_tan
+            dx = x * r0 + yu0 + f0
+            dy = x * r1 + yu1 + f1
+            dz = x * r2 + yu2 + f2
+            length = math.sqrt(dx * dx + dy * dy + dz * dz)
+            out[s, r, c, 0] = dx / length
+            out[s, r, c, 1] = dy / length
+            out[s, r, c, 2] = dz / length
+    elif offsets.shape[2] == cols:  # one offset per pixel
+        for c in range(cols):
+            ox = offsets[s, ro, c, 0]
+            oy = offsets[s, ro, c, 1]
+            x = (2.0 * (c + ox) / width - 1.0) * aspect_tan
+            y = (1.0 - 2.0 * (row + oy) / height) * tan_half
+            dx = x * r0 + y * u0 + f0
+            dy = x * r1 + y * u1 + f1
+            dz = x * r2 + y * u2 + f2
+            length = math.sqrt(dx * dx + dy * dy + dz * dz)
+            out[s, r, c, 0] = dx / length
+            out[s, r, c, 1] = dy / length
+            out[s, r, c, 2] = dz / length
+    else:  # offsets tiled across the row
+        for c in range(cols):
+            ox = offsets[s, ro, c % offsets.shape[2], 0]
+            oy = offsets[s, ro, c % offsets.shape[2], 1]
+            x = (2.0 * (c + ox) / width - 1.0) * aspect_tan
+            y = (1.0 - 2.0 * (row + oy) / height) * tan_half
+            dx = x * r0 + y * u0 + f0
+            dy = x * r1 + y * u1 + f1
+            dz = x * r2 + y * u2 + f2
+            length = math.sqrt(dx * dx + dy * dy + dz * dz)
+            out[s, r, c, 0] = dx / length
+            out[s, r, c, 1] = dy / length
+            out[s, r, c, 2] = dz / length
 
 
 @numba.njit(parallel=True, **_JIT)
 def camera_directions(row_index, offsets, width, height, aspect_tan, tan_half, right, up, forward, out):
     """out[s, r, c] = normalize(x right + y up + forward), the formula of ``camera_rays``:
-    x = (2 (c + ox) / W − 1) · a · tan(fov/2), y = (1 − 2 (row + oy) / H) · tan(fov/2)."""
-    samples, rows, cols = out.shape[0], out.shape[1], out.shape[2]
+    x = (2 (c + ox) / W − 1) · a · tan(fov/2), y = (1 − 2 (row + oy) / H) · tan(fov/2),
+    with ``(ox, oy) = offsets[s, r mod R, c mod C]`` for offsets of shape (S, R, C, 2)."""
+    if out.shape[3] != 3 or offsets.shape[3] != 2:
+        raise ValueError("out must be (S, R, W, 3) and offsets (S, R', W', 2)")
+    samples, rows = out.shape[0], out.shape[1]
     for r in numba.prange(rows):
         row = row_index[r]
+        ro = r % offsets.shape[1]
         for s in range(samples):
-            for c in range(cols):
-                ox = offsets[s, r % offsets.shape[1], c % offsets.shape[2], 0]
-                oy = offsets[s, r % offsets.shape[1], c % offsets.shape[2], 1]
-                x = (2.0 * (c + ox) / width - 1.0) * aspect_tan
-                y = (1.0 - 2.0 * (row + oy) / height) * tan_half
-                dx = x * right[0] + y * up[0] + forward[0]
-                dy = x * right[1] + y * up[1] + forward[1]
-                dz = x * right[2] + y * up[2] + forward[2]
-                length = math.sqrt(dx * dx + dy * dy + dz * dz)
-                out[s, r, c, 0] = dx / length
-                out[s, r, c, 1] = dy / length
-                out[s, r, c, 2] = dz / length
+            _camera_row(s, r, row, offsets, ro, width, height, aspect_tan, tan_half, right, up, forward, out)
 
 
 @numba.njit(parallel=True, **_JIT)
@@ -158,37 +245,62 @@ def refine_parallel(t, prim, geom, u, v, face_offset, faces, vertices, face_norm
                    vv[lo:hi], face_out[lo:hi], error[lo:hi])
 
 
-@numba.njit(parallel=True, **_JIT)
+@numba.njit(**_JIT)
+def _finite3(x, y, z):
+    return math.isfinite(x) & math.isfinite(y) & math.isfinite(z)
+
+
+@numba.njit(**_JIT)
 def pack_rays(origins, origin_step, directions, tfar, tfar_given, null_origin, o32, d32, t32):
     """float32 rays for Embree; a degenerate ray (non-finite or zero direction, non-finite origin,
     tfar <= 0 or NaN) becomes a null ray from ``null_origin`` (outside the scene), direction +z,
-    tfar 0: it reaches nothing.
-    ``origin_step`` is 0 when every ray shares ``origins[0]``."""
+    tfar 0: it reaches nothing. The origin, direction and tfar are rounded to float32 first,
+    then tested. ``origin_step`` is 0 when every ray shares ``origins[0]``."""
+    _check3(origins)
+    _check3(directions)
+    _check3(o32)
+    _check3(d32)
     n = directions.shape[0]
-    for i in numba.prange(n):
-        j = i * origin_step
-        ox = np.float32(origins[j, 0])
-        oy = np.float32(origins[j, 1])
-        oz = np.float32(origins[j, 2])
-        dx = np.float32(directions[i, 0])
-        dy = np.float32(directions[i, 1])
-        dz = np.float32(directions[i, 2])
-        tf = np.float32(tfar[i]) if tfar_given else np.float32(np.inf)
-        ok = (math.isfinite(ox) and math.isfinite(oy) and math.isfinite(oz) and math.isfinite(dx)
-              and math.isfinite(dy) and math.isfinite(dz) and (dx != 0 or dy != 0 or dz != 0) and tf > 0)
-        if ok:
-            o32[i, 0] = ox
-            o32[i, 1] = oy
-            o32[i, 2] = oz
-            d32[i, 0] = dx
-            d32[i, 1] = dy
-            d32[i, 2] = dz
-            t32[i] = tf
-        else:
-            o32[i, 0] = null_origin[0]
-            o32[i, 1] = null_origin[1]
-            o32[i, 2] = null_origin[2]
-            d32[i, 0] = 0
-            d32[i, 1] = 0
-            d32[i, 2] = 1
-            t32[i] = 0
+    zx = null_origin[0]
+    zy = null_origin[1]
+    zz = null_origin[2]
+    zero = np.float32(0)
+    one = np.float32(1)
+    inf = np.float32(np.inf)
+    if n == 0:
+        return
+    if origin_step == 0:  # one origin: its test and rounding are invariant
+        sx = np.float32(origins[0, 0])
+        sy = np.float32(origins[0, 1])
+        sz = np.float32(origins[0, 2])
+        sfin = _finite3(sx, sy, sz)
+        for i in range(n):
+            dx = np.float32(directions[i, 0])
+            dy = np.float32(directions[i, 1])
+            dz = np.float32(directions[i, 2])
+            tf = np.float32(tfar[i]) if tfar_given else inf
+            ok = sfin & _finite3(dx, dy, dz) & ((dx != 0) | (dy != 0) | (dz != 0)) & (tf > 0)
+            o32[i, 0] = sx if ok else zx
+            o32[i, 1] = sy if ok else zy
+            o32[i, 2] = sz if ok else zz
+            d32[i, 0] = dx if ok else zero
+            d32[i, 1] = dy if ok else zero
+            d32[i, 2] = dz if ok else one
+            t32[i] = tf if ok else zero
+    else:
+        for i in range(n):
+            ox = np.float32(origins[i, 0])
+            oy = np.float32(origins[i, 1])
+            oz = np.float32(origins[i, 2])
+            dx = np.float32(directions[i, 0])
+            dy = np.float32(directions[i, 1])
+            dz = np.float32(directions[i, 2])
+            tf = np.float32(tfar[i]) if tfar_given else inf
+            ok = _finite3(ox, oy, oz) & _finite3(dx, dy, dz) & ((dx != 0) | (dy != 0) | (dz != 0)) & (tf > 0)
+            o32[i, 0] = ox if ok else zx
+            o32[i, 1] = oy if ok else zy
+            o32[i, 2] = oz if ok else zz
+            d32[i, 0] = dx if ok else zero
+            d32[i, 1] = dy if ok else zero
+            d32[i, 2] = dz if ok else one
+            t32[i] = tf if ok else zero

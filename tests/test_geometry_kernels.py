@@ -63,3 +63,91 @@ def test_shadow_ray_kernel_matches_offset_origins():
     kernels.shadow_rays(p, ng, err, sub, light, float(np.abs(light).max()), OFFSET_GAMMA, o2, d2, t2)
     np.testing.assert_array_equal(o2, o[sub])
     np.testing.assert_array_equal(t2, t[sub])
+
+
+def _same(a, b):
+    """Equal values, NaN where NaN (any payload), and the same sign on zeros."""
+    a, b = np.asarray(a), np.asarray(b)
+    nan = np.isnan(a)
+    return a.dtype == b.dtype and np.array_equal(a, b, equal_nan=True) and np.array_equal(
+        np.signbit(a[~nan]), np.signbit(b[~nan]))
+
+
+def test_pack_rays_edge_cases_match_a_per_ray_rule():
+    # expected rows from the documented rule, ray by ray: round to float32, then null the ray when
+    # an origin or direction component is non-finite, the direction is zero, or tfar is not > 0
+    rng = np.random.default_rng(2)
+    n = 64
+    d = rng.normal(size=(n, 3))
+    d[0] = 0.0
+    d[1, 0] = np.nan
+    d[2, 1] = np.inf
+    d[3] = [-0.0, 0.0, -0.0]
+    d[4] = [1e-320, 0.0, 0.0]  # rounds to a zero float32 direction
+    d[5] = [1e300, 0.0, 0.0]  # rounds to an infinite one
+    o = rng.normal(size=(n, 3))
+    o[7, 2] = np.nan
+    o[8, 0] = -np.inf
+    o[9] = [1e300, 0.0, 0.0]
+    o[10] = -0.0
+    tf = rng.uniform(-1, 10, n)
+    tf[11:16] = [np.nan, 0.0, -0.0, np.inf, 1e-50]  # 1e-50 rounds to 0 in float32
+    null = np.array([5.0, 6.0, 7.0], np.float32)
+    from raylab._geometry_kernels import pack_rays
+
+    for shared in (True, False):
+        for given in (True, False):
+            origins = o[:1] if shared else o
+            o32, d32, t32 = np.empty((n, 3), np.float32), np.empty((n, 3), np.float32), np.empty(n, np.float32)
+            pack_rays(origins, 0 if shared else 1, d, tf if given else np.zeros(1), given, null, o32, d32, t32)
+            for i in range(n):
+                with np.errstate(over="ignore"):
+                    oi, di = origins[0 if shared else i].astype(np.float32), d[i].astype(np.float32)
+                ti = np.float32(tf[i]) if given else np.float32(np.inf)
+                ok = np.isfinite(oi).all() and np.isfinite(di).all() and (di != 0).any() and ti > 0
+                want = (oi, di, ti) if ok else (null, np.float32([0, 0, 1]), np.float32(0))
+                assert _same(o32[i], want[0]), (shared, given, i)
+                assert _same(d32[i], want[1]), (shared, given, i)
+                assert _same(t32[i : i + 1], np.float32([want[2]])), (shared, given, i)
+
+
+def test_shadow_rays_non_finite_inputs_follow_the_plain_loop():
+    # the vectorised kernel against the statement written as a plain per-point loop (float64,
+    # same operation order), bit for bit, on NaN / inf / zero normals and signed zeros
+    rng = np.random.default_rng(3)
+    n = 40
+    p = rng.normal(size=(n, 3)) * 10
+    ng = rng.normal(size=(n, 3))
+    err = rng.uniform(0, 1e-6, n)
+    light = np.array([3.0, 40.0, -7.0])
+    p[1] = np.nan
+    p[2, 0] = np.inf
+    ng[3] = 0.0
+    ng[4] = np.nan
+    err[5] = np.inf
+    err[6] = np.nan
+    p[7] = light
+    ng[7] = 0.0
+    p[9] = -0.0
+    ng[9] = [-0.0, 0.0, -0.0]
+    p[11, 1] = -np.inf
+    short0 = float(np.abs(light).max())
+    index = np.arange(n)[::-1].copy()
+    o, d, t = np.empty((n, 3)), np.empty((n, 3), np.float32), np.empty(n, np.float32)
+    kernels.shadow_rays(p, ng, err, index, light, short0, OFFSET_GAMMA, o, d, t)
+    with np.errstate(all="ignore"):
+        for i, j in enumerate(index):
+            s = (light[0] - p[j, 0]) * ng[j, 0] + (light[1] - p[j, 1]) * ng[j, 1] + (light[2] - p[j, 2]) * ng[j, 2]
+            push = (1.0 if s >= 0.0 else -1.0) * err[j]
+            oj = p[j] + push * ng[j]
+            dj = light - oj
+            mag = 0.0
+            for x in np.abs(oj):
+                if x > mag:
+                    mag = x
+            dist = np.sqrt(dj[0] * dj[0] + dj[1] * dj[1] + dj[2] * dj[2])
+            short = OFFSET_GAMMA * (short0 + mag)
+            tj = 1.0 - short / dist if dist > short else 0.0
+            assert _same(o[i], oj), j
+            assert _same(d[i], dj.astype(np.float32)), j
+            assert _same(t[i : i + 1], np.float32([tj])), j
