@@ -90,6 +90,7 @@ def measure(name, scene, repeats=5):
     first = render(scene)  # cold: builds the Embree scene (the kernels are compiled already)
     first_s = time.perf_counter() - start
     frame_s = median(lambda: render(scene), repeats)  # warm: the geometry cache holds the scene
+    warm = render(scene)  # the stage seconds reported are a warm frame's
     batches = []
     result = render(scene, record_rays=batches, keep_tracer=True)
     rays_s = median(lambda: result.tracer.cast_only(batches), repeats)
@@ -108,7 +109,7 @@ def measure(name, scene, repeats=5):
         "ratio_frame_to_rays": frame_s / rays_s if rays_s > 0 else None,
         "rays": stats["rays"],
         "mrays_per_s": total_rays / frame_s / 1e6,
-        "stages_s": {k: round(v, 5) for k, v in stats["seconds"].items()},
+        "stages_s": {k: round(v, 5) for k, v in warm.stats["seconds"].items()},
         "peak_rss_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
     }
 

@@ -9,7 +9,8 @@ test reference:
 - ``shadow_rays``: the origins, directions and ``tfar`` of shadow rays toward a positional
   light, as ``raylab.render._shadow_visibility`` builds them with ``trace.offset_origins``;
 - ``camera_directions``: ``raylab.scene.camera.camera_rays``' directions;
-- ``pack_rays``: the float32 rays handed to Embree, degenerate rays made null.
+- ``pack_rays``: the float32 rays handed to Embree, degenerate rays made null;
+- ``media_after_interface``: ``raylab.transmission``'s medium stacks at an interface.
 
 Serial loops (but ``camera_directions`` and ``refine_parallel``): numba's parallel launch costs
 more than these passes (measured 8 ms per batch with a busy second core); the ray casting
@@ -304,3 +305,28 @@ def pack_rays(origins, origin_step, directions, tfar, tfar_given, null_origin, o
             d32[i, 1] = dy if ok else zero
             d32[i, 2] = dz if ok else one
             t32[i] = tf if ok else zero
+
+
+@numba.njit(**_JIT)
+def media_after_interface(stacks, geom, leaving, enclosing, crossed):
+    """The medium stacks of rays meeting the surface of object ``geom`` (one per row).
+
+    ``transmission``'s numpy statement: ``outside = _without(stacks, geom)`` where ``leaving``,
+    else ``stacks``; ``enclosing = _top(outside)`` (the innermost object enclosing the surface,
+    −1 for none); ``crossed`` = ``outside`` where leaving, else ``_with(stacks, geom)`` (the
+    stack after crossing the interface).
+    """
+    depth = stacks.shape[1]
+    for i in range(stacks.shape[0]):
+        g = geom[i]
+        last = -1
+        for k in range(depth):
+            v = stacks[i, k]
+            if leaving[i] and v == g:
+                v = -1
+            crossed[i, k] = v
+            if v >= 0:
+                last = k
+        enclosing[i] = crossed[i, last] if last >= 0 else -1
+        if not leaving[i]:  # entering: pushed on the first slot after the top (the innermost kept)
+            crossed[i, min(last + 1, depth - 1)] = g

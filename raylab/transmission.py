@@ -101,12 +101,18 @@ def transmitted(frame, hits, directions, idx, depth, channel=None, media=None):
     leaving = np.einsum("ij,ij->i", d, ng) > 0
     table = _ior_table(frame, channel)
     ior = table[geom, leaving.astype(np.int64)]
-    outside_stacks = np.where(leaving[:, None], _without(stacks, geom), stacks)
-    enclosing = _top(outside_stacks)
+    if frame.scene.render.kernels == "compiled":
+        from raylab._geometry_kernels import media_after_interface
+
+        enclosing, crossed = np.empty(idx.size, np.int64), np.empty_like(stacks)
+        media_after_interface(stacks, geom, leaving, enclosing, crossed)
+    else:
+        outside_stacks = np.where(leaving[:, None], _without(stacks, geom), stacks)
+        enclosing = _top(outside_stacks)
+        crossed = np.where(leaving[:, None], outside_stacks, _with(stacks, geom))  # after refraction
     n_outside = np.where(enclosing >= 0, table[np.maximum(enclosing, 0), 1], frame.scene.render.medium_ior)
     eta = ior / n_outside  # n_back / n_front of the outward normal ng
     bent, tir = refract(d, ng, eta)
-    crossed = np.where(leaving[:, None], outside_stacks, _with(stacks, geom))  # after refraction
     if mode == "snell":
         out = np.empty((idx.size, 3))
         for mask, kind, after in ((~tir, "refraction", crossed), (tir, "reflection", stacks)):

@@ -151,3 +151,30 @@ def test_shadow_rays_non_finite_inputs_follow_the_plain_loop():
             assert _same(o[i], oj), j
             assert _same(d[i], dj.astype(np.float32)), j
             assert _same(t[i : i + 1], np.float32([tj])), j
+
+
+def test_media_after_interface_matches_the_numpy_stacks():
+    """The compiled medium-stack update against transmission's numpy statement (_without, _top,
+    _with), on random stacks with holes, repeats, full stacks and empty ones."""
+    from raylab.transmission import _top, _with, _without
+
+    rng = np.random.default_rng(5)
+    m, depth = 3000, 5
+    stacks = rng.integers(-1, 4, size=(m, depth))
+    stacks[:200] = -1  # outside everything
+    stacks[200:400] = rng.integers(0, 4, size=(200, depth))  # full stacks
+    geom = rng.integers(0, 4, size=m)
+    leaving = rng.random(m) < 0.5
+    outside = np.where(leaving[:, None], _without(stacks, geom), stacks)
+    want_enclosing = _top(outside)
+    want_crossed = np.where(leaving[:, None], outside, _with(stacks, geom))
+    enclosing, crossed = np.empty(m, np.int64), np.empty_like(stacks)
+    kernels.media_after_interface(stacks, geom, leaving, enclosing, crossed)
+    np.testing.assert_array_equal(enclosing, want_enclosing)
+    np.testing.assert_array_equal(crossed, want_crossed)
+    # by hand: entering object 2 from inside 0 pushes it; leaving 0 from inside [0, 2] pops 0
+    one = np.array([[0, -1, -1], [0, 2, -1]])
+    e, c = np.empty(2, np.int64), np.empty_like(one)
+    kernels.media_after_interface(one, np.array([2, 0]), np.array([False, True]), e, c)
+    np.testing.assert_array_equal(e, [0, 2])
+    np.testing.assert_array_equal(c, [[0, 2, -1], [-1, 2, -1]])

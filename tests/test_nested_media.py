@@ -52,3 +52,15 @@ def test_an_inner_sphere_of_another_index_does_bend_the_rays():
     alone = render(scene_from_dict(_doc([_glass("outer", 1.0, 1.5)]), source="t"))
     nested = render(scene_from_dict(_doc([_glass("outer", 1.0, 1.5), _glass("inner", 0.5, 1.0)]), source="t"))
     assert np.abs(nested.image - alone.image).max() > 0.1
+
+
+@pytest.mark.parametrize("mode", ["snell", "fresnel"])
+def test_compiled_media_stacks_give_the_numpy_image(mode):
+    """Nested glass of three indices: the compiled stack update and the numpy one, same image."""
+    images = []
+    for kernels in ("compiled", "numpy"):
+        doc = _doc([_glass("outer", 1.0, 1.5), _glass("inner", 0.6, 1.2), _glass("core", 0.3, 2.0)], mode)
+        doc["render"]["kernels"] = kernels
+        images.append(render(scene_from_dict(doc, source="t")).image)
+    assert not np.array_equal(images[0], np.zeros_like(images[0]))
+    np.testing.assert_allclose(images[0], images[1], rtol=0, atol=1e-6)
