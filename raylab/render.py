@@ -32,6 +32,7 @@ from concurrent.futures import ThreadPoolExecutor
 from contextlib import contextmanager
 from dataclasses import dataclass, field, replace
 
+import numba
 import numpy as np
 
 from raylab import _geometry_kernels as kernels
@@ -198,35 +199,75 @@ def _geometry_key(scene):
 #: timed renders, a material or light sweep — then reuses the Embree scene instead of
 #: building it again; ``stats["geometry"]`` says which happened and what the build cost.
 GEOMETRY_CACHE_SIZE = 2
-_geometry_cache: OrderedDict = OrderedDict()  # key -> (SceneGeometry, the shapes it was built from)
+
+
+@dataclass
+class _CacheEntry:
+    geometry: SceneGeometry
+    shapes: tuple  # kept alive, so the shape identities in the key cannot be reused by others
+    busy: threading.Lock = field(default_factory=threading.Lock)  # held by the render using it
+    dropped: bool = False  # out of the cache: closed when (or as soon as) no render holds it
+
+
+_geometry_cache: OrderedDict = OrderedDict()  # key -> _CacheEntry
 _geometry_cache_lock = threading.Lock()
 
 
-def _cached_geometry(scene, threads, backend):
-    """``(SceneGeometry, cached)`` for ``scene``'s objects, from the cache or built and cached.
+def _drop(entry):
+    """Take an entry out of service (the cache lock held): close it now if no render holds it."""
+    entry.dropped = True
+    if entry.busy.acquire(blocking=False):
+        entry.geometry.close()
 
-    The key is each object's shape identity and transform, plus the threads and the backend; an
-    entry keeps its shapes alive, so an identity in the key cannot be reused by another shape.
+
+@contextmanager
+def _borrowed_geometry(scene, threads, backend):
+    """``(SceneGeometry, cached)`` for ``scene``'s objects, held for one render.
+
+    The key is each object's shape identity and transform, plus the threads and the backend.
+    A frame's ray counters live on its tracer, so a render on another thread that finds the
+    entry in use builds a private geometry (not cached, closed afterwards).
     """
     key = (_geometry_key(scene), threads, backend)
     with _geometry_cache_lock:
-        entry = _geometry_cache.pop(key, None)
-        if entry is not None:
-            _geometry_cache[key] = entry
-            return entry[0], True
-    geometry = SceneGeometry(scene, threads=threads, backend=backend)
-    with _geometry_cache_lock:
-        _geometry_cache[key] = (geometry, tuple(o.shape for o in scene.objects))
-        while len(_geometry_cache) > GEOMETRY_CACHE_SIZE:
-            _geometry_cache.popitem(last=False)[1][0].close()
-    return geometry, False
+        entry = _geometry_cache.get(key)
+        if entry is not None and entry.busy.acquire(blocking=False):
+            _geometry_cache.move_to_end(key)
+            mine, cached = entry, True
+        else:
+            mine, cached = None, False
+    if mine is None:
+        geometry = SceneGeometry(scene, threads=threads, backend=backend)
+        if entry is not None:  # in use by another render
+            try:
+                yield geometry, False
+            finally:
+                geometry.close()
+            return
+        mine = _CacheEntry(geometry, tuple(o.shape for o in scene.objects))
+        mine.busy.acquire()
+        with _geometry_cache_lock:
+            previous = _geometry_cache.pop(key, None)  # built meanwhile by another thread
+            if previous is not None:
+                _drop(previous)
+            _geometry_cache[key] = mine
+            while len(_geometry_cache) > GEOMETRY_CACHE_SIZE:
+                _drop(_geometry_cache.popitem(last=False)[1])
+    try:
+        yield mine.geometry, cached
+    finally:
+        with _geometry_cache_lock:
+            mine.busy.release()
+            if mine.dropped:
+                _drop(mine)
 
 
 def clear_geometry_cache() -> None:
-    """Release every Embree scene :func:`render` keeps between calls."""
+    """Release every Embree scene :func:`render` keeps between calls (one in use: when its
+    render ends)."""
     with _geometry_cache_lock:
         while _geometry_cache:
-            _geometry_cache.popitem()[1][0].close()
+            _drop(_geometry_cache.popitem()[1])
 
 
 class _Frame:
@@ -608,21 +649,23 @@ def render(scene, *, threads=None, backend=None, geometry=None, record_rays=None
     start = time.perf_counter()
     options = scene.render
     threads = threads or options.threads or None
-    import numba
-
     numba.set_num_threads(min(threads or numba.config.NUMBA_NUM_THREADS, numba.config.NUMBA_NUM_THREADS))
-    given_geometry = geometry
-    owned = geometry is None and keep_tracer  # the caller closes a kept tracer: never a cached one
-    build_start = time.perf_counter()
-    cached = False
-    if owned:
-        geometry = SceneGeometry(scene, threads=threads, backend=backend or options.backend)
-    elif geometry is None:
-        geometry, cached = _cached_geometry(scene, threads, backend or options.backend)
-    elif geometry.key != _geometry_key(scene):
-        raise ValueError("render(geometry=...) was built for other objects or transforms")
-    build_seconds = time.perf_counter() - build_start
-    geometry_built = owned or (given_geometry is None and not cached)
+    backend = backend or options.backend
+    if geometry is not None:
+        if geometry.key != _geometry_key(scene):
+            raise ValueError("render(geometry=...) was built for other objects or transforms")
+        return _render(scene, geometry, start, "given", 0.0, record_rays, keep_tracer)
+    if keep_tracer:  # the caller closes a kept tracer: never a cached one
+        geometry = SceneGeometry(scene, threads=threads, backend=backend)
+        return _render(scene, geometry, start, "built", time.perf_counter() - start, record_rays, keep_tracer)
+    with _borrowed_geometry(scene, threads, backend) as (geometry, cached):
+        build_seconds = 0.0 if cached else time.perf_counter() - start
+        return _render(scene, geometry, start, "cached" if cached else "built", build_seconds, record_rays, False)
+
+
+def _render(scene, geometry, start, source, build_seconds, record_rays, keep_tracer) -> Render:
+    """:func:`render` once the geometry is chosen (``source``: built, cached or given)."""
+    options = scene.render
     frame = _Frame(scene, geometry, record_rays)
     frame.timer.seconds["setup"] = frame.timer.seconds.get("setup", 0.0) + build_seconds
     cam = scene.camera
@@ -684,8 +727,7 @@ def render(scene, *, threads=None, backend=None, geometry=None, record_rays=None
         "seconds": seconds,
         # "built": the Embree scene was built for this frame (its seconds are in "setup");
         # "cached": reused from an earlier render of the same objects; "given": render(geometry=...)
-        "geometry": {"source": "cached" if cached else ("built" if geometry_built else "given"),
-                     "build_seconds": build_seconds if geometry_built else 0.0},
+        "geometry": {"source": source, "build_seconds": build_seconds},
         "plan": frame.plan.as_dict(),
     }
     if not math.isfinite(float(np.max(image, initial=0.0))):

@@ -86,3 +86,31 @@ def test_given_geometry_is_reported_as_given():
         assert render(scene, geometry=geometry).stats["geometry"] == {"source": "given", "build_seconds": 0.0}
     finally:
         geometry.close()
+
+
+def test_a_render_finding_the_geometry_in_use_builds_its_own():
+    """A frame's counters live on its tracer: two renders never share one at the same time."""
+    scene = _scene()
+    first = render(scene, threads=1)
+    with render_module._borrowed_geometry(scene, 1, "auto") as (held, cached):
+        assert cached
+        other = render(scene, threads=1)  # as a render on another thread would, meanwhile
+        assert other.stats["geometry"]["source"] == "built"
+        np.testing.assert_array_equal(other.image, first.image)
+        assert other.stats["rays"] == first.stats["rays"]
+        clear_geometry_cache()  # dropped while held: still usable until released
+        assert held.tracer.intersect(np.zeros(3) + [0.0, 0.5, 3.0], np.array([[0.0, -0.1, -1.0]])).hit.all()
+    assert held.tracer._packets is None and held.tracer._scene is None  # closed on release
+    assert render(scene, threads=1).stats["geometry"]["source"] == "built"
+
+
+def test_concurrent_renders_count_their_own_rays():
+    from concurrent.futures import ThreadPoolExecutor
+
+    scene = _scene()
+    alone = render(scene, threads=1)
+    with ThreadPoolExecutor(3) as pool:
+        results = list(pool.map(lambda _: render(scene, threads=1), range(6)))
+    for r in results:
+        assert r.stats["rays"] == alone.stats["rays"]
+        np.testing.assert_array_equal(r.image, alone.image)
