@@ -249,7 +249,7 @@ class Tracer:
         if directions.dtype not in (np.float32, np.float64):
             directions = directions.astype(np.float64)
         n = directions.shape[0]
-        origins = np.asarray(origins, dtype=directions.dtype)
+        origins = np.asarray(origins, dtype=np.float64)  # rounded to float32 in the packing pass
         shared = origins.ndim == 1 or origins.shape[0] == 1
         origins = np.ascontiguousarray(origins.reshape(-1, 3) if not shared else origins.reshape(1, 3))
         if not shared and origins.shape[0] != n:
