@@ -49,6 +49,12 @@ __all__ = ["GEOMETRY_CACHE_SIZE", "Render", "SceneGeometry", "clear_geometry_cac
 #: threads over one, 4 -> 1.6-1.8x).
 BANDS_PER_WORKER = 4
 
+#: Keep memory a frame frees for the next one instead of returning it to the system (glibc's
+#: mmap and trim thresholds, process-wide, set by the first render; see ``raylab._memory``:
+#: about 31,000 page faults per 1024x1024 frame without it). Set to False before rendering to
+#: leave the C library's defaults alone.
+KEEP_FREED_MEMORY = True
+
 
 @dataclass
 class Render:
@@ -647,6 +653,10 @@ def render(scene, *, threads=None, backend=None, geometry=None, record_rays=None
     ``stats["geometry"]`` says whether it was built or reused, and the build seconds.
     """
     start = time.perf_counter()
+    if KEEP_FREED_MEMORY:
+        from raylab._memory import keep_freed_memory
+
+        keep_freed_memory()
     options = scene.render
     threads = threads or options.threads or None
     numba.set_num_threads(min(threads or numba.config.NUMBA_NUM_THREADS, numba.config.NUMBA_NUM_THREADS))
