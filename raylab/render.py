@@ -55,6 +55,11 @@ BANDS_PER_WORKER = 4
 #: leave the C library's defaults alone.
 KEEP_FREED_MEMORY = True
 
+#: Fewest rays in a band when the band height is automatic: a band's Python work holds the GIL,
+#: and two workers on tiny bands wait on each other's (a 64x64 frame took 15 ms on two threads in
+#: bands of 512 rays, 3.4 ms on one).
+MIN_BAND_RAYS = 16384
+
 
 @dataclass
 class Render:
@@ -673,6 +678,19 @@ def render(scene, *, threads=None, backend=None, geometry=None, record_rays=None
         return _render(scene, geometry, start, "cached" if cached else "built", build_seconds, record_rays, False)
 
 
+_band_pools: dict = {}
+_band_pools_lock = threading.Lock()
+
+
+def _band_pool(workers):
+    """The thread pool bands run on, one per worker count, kept for the process (starting two
+    threads per frame cost 3-4 ms)."""
+    with _band_pools_lock:
+        if workers not in _band_pools:
+            _band_pools[workers] = ThreadPoolExecutor(workers, thread_name_prefix="raylab-band")
+        return _band_pools[workers]
+
+
 def _render(scene, geometry, start, source, build_seconds, record_rays, keep_tracer) -> Render:
     """:func:`render` once the geometry is chosen (``source``: built, cached or given)."""
     options = scene.render
@@ -686,6 +704,7 @@ def _render(scene, geometry, start, source, build_seconds, record_rays, keep_tra
     workers = frame.tracer.threads
     if workers > 1 and not options.band_rows:  # at least BANDS_PER_WORKER bands per worker
         band = min(band, -(-cam.height // (BANDS_PER_WORKER * workers)))
+        band = max(band, -(-MIN_BAND_RAYS // (cam.width * cam.spp)))  # but none too small
     band = max(4, band - band % 4)  # whole 4x4 packet tiles
     bands = [slice(row, min(row + band, cam.height)) for row in range(0, cam.height, band)]
 
@@ -703,7 +722,17 @@ def _render(scene, geometry, start, source, build_seconds, record_rays, keep_tra
         object_id[rows] = hits.geom.reshape(samples, nrows, width)[0]
         return ctx
 
-    if workers == 1 or len(bands) == 1:
+    small = workers > 1 and not options.band_rows and cam.width * cam.height * cam.spp < MIN_BAND_RAYS * workers
+    band_workers = 1 if (small or len(bands) == 1) else workers
+    if small:  # too small to share: the kernels' and the packets' thread launches cost more than they save
+        threads_before = numba.get_num_threads()
+        numba.set_num_threads(1)
+        try:
+            for rows in bands:
+                frame.merge(run(rows, frame.for_band()))
+        finally:
+            numba.set_num_threads(threads_before)
+    elif workers == 1 or len(bands) == 1:
         for rows in bands:
             run(rows, frame)
     else:  # bands in parallel; numpy and the kernels release the GIL, Embree runs per band
@@ -712,9 +741,8 @@ def _render(scene, geometry, start, source, build_seconds, record_rays, keep_tra
             numba.set_num_threads(1)  # thread-local: one kernel thread per band
             return run(rows, frame.for_band())
 
-        with ThreadPoolExecutor(workers) as pool:
-            for ctx in pool.map(work, bands):
-                frame.merge(ctx)
+        for ctx in _band_pool(workers).map(work, bands):
+            frame.merge(ctx)
     frame.tracer.recording = None
     seconds = dict(frame.timer.seconds)  # stage sums over worker threads (thread-seconds)
     seconds["total"] = time.perf_counter() - start  # wall clock
@@ -725,6 +753,8 @@ def _render(scene, geometry, start, source, build_seconds, record_rays, keep_tra
         "height": cam.height,
         "spp": cam.spp,
         "threads": frame.tracer.threads,
+        "bands": len(bands),  # bands of rows, run on band_workers threads at once
+        "band_workers": band_workers,
         "backend": frame.tracer.backend,
         "precision": options.precision,
         "rays": rays,
