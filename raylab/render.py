@@ -490,30 +490,31 @@ def _shadow_visibility(frame, points, ng, error, light, index):
 
 def _transmitted_visibility(frame, origins, directions, tfar):
     """Shadow rays through transparent surfaces: visibility ∏ (1 − t_k) over the surfaces crossed,
-    0 past an opaque one or past ``max_depth + 1`` transparent surfaces."""
+    0 past an opaque one or past ``max_depth + 1`` transparent surfaces.
+
+    The rays still walking are kept compacted (``who``: their rows), so each step gathers only
+    the rays that crossed a transparent surface.
+    """
     vis = np.ones(origins.shape[0])
-    alive = np.arange(origins.shape[0])
-    o = origins.copy()
-    remaining = np.asarray(tfar, dtype=np.float64).copy()
+    who = np.arange(origins.shape[0])
+    o = np.asarray(origins, dtype=np.float64)
+    d = directions
+    remaining = np.asarray(tfar, dtype=np.float64)
     for _ in range(frame.scene.render.max_depth + 1):
-        if alive.size == 0:
+        if who.size == 0:
             break
-        hits = frame.tracer.intersect(o[alive], directions[alive], tfar=remaining[alive], kind="shadow",
-                                      threads=frame.ray_threads)
+        hits = frame.tracer.intersect(o, d, tfar=remaining, kind="shadow", threads=frame.ray_threads)
         idx = np.flatnonzero(hits.hit)
-        t_obj = _hit_transparency(frame, hits, directions[alive], idx)
-        vis[alive[idx]] *= 1.0 - t_obj
+        t_obj = _hit_transparency(frame, hits, d, idx)
+        vis[who[idx]] *= 1.0 - t_obj
         keep = idx[t_obj < 1.0]
-        keep = keep[vis[alive[keep]] > 0]
-        new_o = offset_origins(hits.position[keep], hits.ng[keep], directions[alive[keep]], hits.error[keep])
-        travelled = np.einsum("ij,ij->i", new_o - o[alive[keep]], directions[alive[keep]]) / np.einsum(
-            "ij,ij->i", directions[alive[keep]], directions[alive[keep]]
-        )
-        o[alive[keep]] = new_o
-        remaining[alive[keep]] -= travelled
-        alive = alive[keep]
+        keep = keep[vis[who[keep]] > 0]
+        d = d[keep]
+        new_o = offset_origins(hits.position[keep], hits.ng[keep], d, hits.error[keep])
+        travelled = np.einsum("ij,ij->i", new_o - o[keep], d) / np.einsum("ij,ij->i", d, d)
+        o, remaining, who = new_o, remaining[keep] - travelled, who[keep]
     else:
-        vis[alive] = 0.0  # depth limit reached inside a chain of transparent occluders
+        vis[who] = 0.0  # depth limit reached inside a chain of transparent occluders
     return vis
 
 
