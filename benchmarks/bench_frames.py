@@ -13,10 +13,11 @@ shadows, Phong shading, OpenGL equation, 1 spp) at 512x512 and 1024x1024; (b)
 ``configs/teapot_gallery.toml``. Each frame: median of 5 renders after a warm-up. The rays of one
 frame are recorded as they are cast (``Tracer.recording``) and re-cast by the backend alone in the
 same process (median of 5): ``ratio = frame / rays``. The frame is warm: ``render`` keeps the
-Embree scene of the same objects between calls (``raylab.render.GEOMETRY_CACHE_SIZE``), so the
-BVH build is paid by the first frame only; the first (cold) frame and the build seconds are
-reported beside it. The pixel sweep reuses the geometry too (only the camera changes). Peak memory is the process's maximum RSS
-(``resource.getrusage``), so it is a high-water mark over the whole run, in MiB.
+Embree scene of the same objects between calls (``raylab.scene_geometry.GEOMETRY_CACHE_SIZE``),
+so the BVH build is paid by the first frame only; the first (cold) frame and the build seconds
+are reported beside it. The pixel sweep reuses the geometry too (only the camera changes). Peak
+memory is the process's maximum RSS (``resource.getrusage``), so it is a high-water mark over
+the whole run, in MiB.
 Also: opaque scene (a) with transparency features switched on (``transmission = "snell"``,
 ``max_depth = 16``) against the same scene without them (issue 4: at most 1.05x).
 """

@@ -27,7 +27,6 @@ import copy
 import math
 import threading
 import time
-from collections import OrderedDict
 from concurrent.futures import ThreadPoolExecutor
 from contextlib import contextmanager
 from dataclasses import dataclass, field, replace
@@ -39,10 +38,18 @@ from raylab import _geometry_kernels as kernels
 from raylab import vectors
 from raylab.plan import make_plan
 from raylab.scene.camera import camera_rays
+from raylab.scene_geometry import (  # SceneGeometry and clear_geometry_cache are re-exported
+    SceneGeometry,
+    _borrowed_geometry,
+    _geometry_key,
+    _transform_points,
+    _unit,
+    clear_geometry_cache,
+)
 from raylab.shading.interpolation import exact_surface_points
-from raylab.trace import OFFSET_GAMMA, Tracer, error_bound, offset_origins
+from raylab.trace import OFFSET_GAMMA, error_bound, offset_origins
 
-__all__ = ["GEOMETRY_CACHE_SIZE", "Render", "SceneGeometry", "clear_geometry_cache", "render", "resolve_lights"]
+__all__ = ["Render", "SceneGeometry", "clear_geometry_cache", "render", "resolve_lights"]
 
 #: Bands per worker thread when the band height is automatic: enough to even out bands that
 #: see more of the scene than others (measured on scene (a) at 512x512: 2 -> 1.4-1.7x two
@@ -80,17 +87,6 @@ class Render:
 # ---------------------------------------------------------------------------------------
 # Frame setup
 # ---------------------------------------------------------------------------------------
-def _transform_points(matrix, points):
-    return points @ matrix[:3, :3].T + matrix[:3, 3]
-
-
-def _normal_matrix(matrix):
-    return np.linalg.inv(matrix[:3, :3]).T
-
-
-_unit = vectors.unit
-
-
 def resolve_lights(scene):
     """World-space ``GLLight`` of every light, following its attachment.
 
@@ -158,127 +154,6 @@ class _Timer:
             self._charge(entry, now)
             if self._stack:
                 self._stack[-1][1] = now
-
-
-@dataclass
-class _WorldMesh:
-    vertices: np.ndarray  # world (V, 3)
-    faces: np.ndarray  # (F, 3) local vertex indices, outward winding
-    vertex_normals: np.ndarray  # world unit (V, 3)
-    face_normals: np.ndarray  # world unit (F, 3)
-    object_from_world: np.ndarray
-    normal_matrix: np.ndarray
-
-
-class SceneGeometry:
-    """A scene's world-space meshes and its Embree scene, built once, reusable across renders.
-
-    Rendering the same geometry again (timing repeats, a material or light sweep) can pass it
-    to :func:`render` to skip the build; ``stats["seconds"]["setup"]`` then only counts the
-    per-frame preparation. The geometry depends on the objects' shapes and transforms only.
-    """
-
-    def __init__(self, scene, *, threads=None, backend="auto"):
-        self.key = _geometry_key(scene)
-        self.meshes = []
-        for obj in scene.objects:
-            m = obj.world_from_object
-            shape = obj.shape
-            faces = np.asarray(shape.faces, dtype=np.int64)
-            if np.linalg.det(m[:3, :3]) < 0:  # a mirror flips the winding: keep it outward
-                faces = faces[:, ::-1]
-            vertices = _transform_points(m, np.asarray(shape.vertices, dtype=np.float64))
-            nmat = _normal_matrix(m)
-            normals = _unit(np.asarray(shape.vertex_normals, dtype=np.float64) @ nmat.T)
-            corners = vertices[faces]
-            face_normals = _unit(np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0]))
-            self.meshes.append(_WorldMesh(vertices, faces, normals, face_normals, np.linalg.inv(m), nmat))
-        self.tracer = Tracer([(w.vertices, w.faces, w.vertex_normals) for w in self.meshes], threads=threads,
-                             backend=backend)
-
-    def close(self):
-        """Release the Embree scene."""
-        self.tracer.close()
-
-
-def _geometry_key(scene):
-    return tuple((id(o.shape), o.world_from_object.tobytes()) for o in scene.objects)
-
-
-#: How many scene geometries :func:`render` keeps between calls (least recently used dropped
-#: first). Rendering the same objects again — timing repeats, an experiment's warm-up and
-#: timed renders, a material or light sweep — then reuses the Embree scene instead of
-#: building it again; ``stats["geometry"]`` says which happened and what the build cost.
-GEOMETRY_CACHE_SIZE = 2
-
-
-@dataclass
-class _CacheEntry:
-    geometry: SceneGeometry
-    shapes: tuple  # kept alive, so the shape identities in the key cannot be reused by others
-    busy: threading.Lock = field(default_factory=threading.Lock)  # held by the render using it
-    dropped: bool = False  # out of the cache: closed when (or as soon as) no render holds it
-
-
-_geometry_cache: OrderedDict = OrderedDict()  # key -> _CacheEntry
-_geometry_cache_lock = threading.Lock()
-
-
-def _drop(entry):
-    """Take an entry out of service (the cache lock held): close it now if no render holds it."""
-    entry.dropped = True
-    if entry.busy.acquire(blocking=False):
-        entry.geometry.close()
-
-
-@contextmanager
-def _borrowed_geometry(scene, threads, backend):
-    """``(SceneGeometry, cached)`` for ``scene``'s objects, held for one render.
-
-    The key is each object's shape identity and transform, plus the threads and the backend.
-    A frame's ray counters live on its tracer, so a render on another thread that finds the
-    entry in use builds a private geometry (not cached, closed afterwards).
-    """
-    key = (_geometry_key(scene), threads, backend)
-    with _geometry_cache_lock:
-        entry = _geometry_cache.get(key)
-        if entry is not None and entry.busy.acquire(blocking=False):
-            _geometry_cache.move_to_end(key)
-            mine, cached = entry, True
-        else:
-            mine, cached = None, False
-    if mine is None:
-        geometry = SceneGeometry(scene, threads=threads, backend=backend)
-        if entry is not None:  # in use by another render
-            try:
-                yield geometry, False
-            finally:
-                geometry.close()
-            return
-        mine = _CacheEntry(geometry, tuple(o.shape for o in scene.objects))
-        mine.busy.acquire()
-        with _geometry_cache_lock:
-            previous = _geometry_cache.pop(key, None)  # built meanwhile by another thread
-            if previous is not None:
-                _drop(previous)
-            _geometry_cache[key] = mine
-            while len(_geometry_cache) > GEOMETRY_CACHE_SIZE:
-                _drop(_geometry_cache.popitem(last=False)[1])
-    try:
-        yield mine.geometry, cached
-    finally:
-        with _geometry_cache_lock:
-            mine.busy.release()
-            if mine.dropped:
-                _drop(mine)
-
-
-def clear_geometry_cache() -> None:
-    """Release every Embree scene :func:`render` keeps between calls (one in use: when its
-    render ends)."""
-    with _geometry_cache_lock:
-        while _geometry_cache:
-            _drop(_geometry_cache.popitem()[1])
 
 
 class _Frame:
@@ -655,7 +530,8 @@ def render(scene, *, threads=None, backend=None, geometry=None, record_rays=None
     every ray batch cast (see ``Tracer.recording``); ``keep_tracer``: keep the Embree scene open in
     ``Render.tracer`` (benchmarks re-cast the recorded rays; that scene is built for this call
     and never cached). Without ``geometry``, the Embree scene of the same objects (same shapes,
-    transforms, threads and backend) is reused from the last ``GEOMETRY_CACHE_SIZE`` renders;
+    transforms, threads and backend) is reused from the last renders
+    (``raylab.scene_geometry.GEOMETRY_CACHE_SIZE``);
     ``stats["geometry"]`` says whether it was built or reused, and the build seconds.
     """
     start = time.perf_counter()

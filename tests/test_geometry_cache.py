@@ -5,7 +5,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from raylab import render as render_module
+from raylab import scene_geometry as cache_module
 from raylab.config import scene_from_dict
 from raylab.render import SceneGeometry, clear_geometry_cache, render
 
@@ -61,10 +61,10 @@ def test_a_material_change_keeps_the_geometry():
 
 
 def test_the_cache_holds_at_most_its_size_and_drops_the_oldest():
-    scenes = [_scene(x=0.1 * k) for k in range(render_module.GEOMETRY_CACHE_SIZE + 1)]
+    scenes = [_scene(x=0.1 * k) for k in range(cache_module.GEOMETRY_CACHE_SIZE + 1)]
     for scene in scenes:
         render(scene, threads=1)
-    assert len(render_module._geometry_cache) == render_module.GEOMETRY_CACHE_SIZE
+    assert len(cache_module._geometry_cache) == cache_module.GEOMETRY_CACHE_SIZE
     assert render(scenes[-1], threads=1).stats["geometry"]["source"] == "cached"
     assert render(scenes[0], threads=1).stats["geometry"]["source"] == "built"  # the oldest was dropped
 
@@ -92,7 +92,7 @@ def test_a_render_finding_the_geometry_in_use_builds_its_own():
     """A frame's counters live on its tracer: two renders never share one at the same time."""
     scene = _scene()
     first = render(scene, threads=1)
-    with render_module._borrowed_geometry(scene, 1, "auto") as (held, cached):
+    with cache_module._borrowed_geometry(scene, 1, "auto") as (held, cached):
         assert cached
         other = render(scene, threads=1)  # as a render on another thread would, meanwhile
         assert other.stats["geometry"]["source"] == "built"
