@@ -10,7 +10,9 @@ test reference:
   light, as ``raylab.render._shadow_visibility`` builds them with ``trace.offset_origins``;
 - ``camera_directions``: ``raylab.scene.camera.camera_rays``' directions;
 - ``pack_rays``: the float32 rays handed to Embree, degenerate rays made null;
-- ``media_after_interface``: ``raylab.transmission``'s medium stacks at an interface.
+- ``media_after_interface``: ``raylab.transmission``'s medium stacks at an interface;
+- ``barycentric_rows``: Gouraud's interpolation of per-vertex colours in ``raylab.render``;
+- ``face_centroids``: the points where flat shading lights its faces.
 
 Serial loops (but ``camera_directions`` and ``refine_parallel``): numba's parallel launch costs
 more than these passes (measured 8 ms per batch with a busy second core); the ray casting
@@ -330,3 +332,40 @@ def media_after_interface(stacks, geom, leaving, enclosing, crossed):
         enclosing[i] = crossed[i, last] if last >= 0 else -1
         if not leaving[i]:  # entering: pushed on the first slot after the top (the innermost kept)
             crossed[i, min(last + 1, depth - 1)] = g
+
+
+@numba.njit(**_JIT)
+def barycentric_rows(values, faces, prim, u, v, rows, out):
+    """``out[i] = w0 x0 + w1 x1 + w2 x2``: per-vertex ``values`` (V, 3) interpolated at hit
+    ``rows[i]`` (its face ``prim``, barycentrics ``u``, ``v``; ``w0 = 1 − u − v``), summed in
+    that order: ``np.sum(values[faces[prim]] * w[..., None], axis=1)``, Gouraud's interpolation."""
+    _check3(values)
+    _check3(out)
+    for i in range(rows.shape[0]):
+        r = rows[i]
+        f = prim[r]
+        a = u[r]
+        b = v[r]
+        c = 1.0 - a - b
+        i0 = faces[f, 0]
+        i1 = faces[f, 1]
+        i2 = faces[f, 2]
+        out[i, 0] = c * values[i0, 0] + a * values[i1, 0] + b * values[i2, 0]
+        out[i, 1] = c * values[i0, 1] + a * values[i1, 1] + b * values[i2, 1]
+        out[i, 2] = c * values[i0, 2] + a * values[i1, 2] + b * values[i2, 2]
+
+
+@numba.njit(**_JIT)
+def face_centroids(vertices, faces, index, out):
+    """``out[i]`` = the centroid of face ``index[i]``, ``(v0 + v1 + v2) / 3`` summed in that order:
+    ``vertices[faces[index]].mean(axis=1)``, where flat shading lights a face."""
+    _check3(vertices)
+    _check3(out)
+    for i in range(index.shape[0]):
+        f = index[i]
+        i0 = faces[f, 0]
+        i1 = faces[f, 1]
+        i2 = faces[f, 2]
+        out[i, 0] = (vertices[i0, 0] + vertices[i1, 0] + vertices[i2, 0]) / 3.0
+        out[i, 1] = (vertices[i0, 1] + vertices[i1, 1] + vertices[i2, 1]) / 3.0
+        out[i, 2] = (vertices[i0, 2] + vertices[i1, 2] + vertices[i2, 2]) / 3.0

@@ -298,13 +298,14 @@ def _lighting(frame, obj, side, points, normals, wo, *, rows=None, normal_sign=1
     return base, direct, vectors.any_positive(direct)
 
 
-def _cached_lighting(frame, obj, side, kind, needed):
-    """Per-vertex (Gouraud) or per-face (flat) lighting, computed once per frame for what is seen."""
+def _cached_lighting(frame, obj, side, kind, seen):
+    """Per-vertex (Gouraud) or per-face (flat) lighting, computed once per frame for what is seen
+    (``seen``: vertex or face indices, any shape, repeats allowed)."""
     with frame.cache_lock:
-        return _cached_lighting_locked(frame, obj, side, kind, needed)
+        return _cached_lighting_locked(frame, obj, side, kind, seen)
 
 
-def _cached_lighting_locked(frame, obj, side, kind, needed):
+def _cached_lighting_locked(frame, obj, side, kind, seen):
     key = (kind, side)
     count = obj.vertices.shape[0] if kind == "vertex" else obj.faces.shape[0]
     if key not in obj.cache:
@@ -314,12 +315,18 @@ def _cached_lighting_locked(frame, obj, side, kind, needed):
             np.zeros((len(frame.active), count, 3)),
         )
     done, base, direct = obj.cache[key]
-    todo = needed[~done[needed]]
+    wanted = np.zeros(count, bool)
+    wanted[seen.ravel()] = True
+    todo = np.flatnonzero(wanted & ~done)  # sorted, each once (as np.unique would give, without a sort)
     if todo.size:
         sign = -1.0 if (side == 1 and frame.scene.light_model.two_side) else 1.0
         if kind == "vertex":
             points = obj.vertices[todo]
             normals = sign * obj.vertex_normals[todo]
+        elif frame.scene.render.kernels == "compiled":
+            points = np.empty((todo.size, 3))
+            kernels.face_centroids(obj.vertices, obj.faces, todo, points)
+            normals = sign * obj.face_normals[todo]
         else:
             points = obj.vertices[obj.faces[todo]].mean(axis=1)
             normals = sign * obj.face_normals[todo]
@@ -449,19 +456,26 @@ def _shade_object(frame, obj, side, hits, directions, sel, out):
                                       normal_sign=sign, wo_from_rays=local_viewer)
     elif obj.shading == "gouraud":
         tri = obj.faces[hits.prim[sel]]
-        base_v, direct_v = _cached_lighting(frame, obj, side, "vertex", np.unique(tri))
+        base_v, direct_v = _cached_lighting(frame, obj, side, "vertex", tri)
         w = np.stack([1 - hits.u[sel] - hits.v[sel], hits.u[sel], hits.v[sel]], axis=1)[:, :, None]
         if not any(shadows):  # GL: clamp at the vertices, then interpolate
             colour_v = np.clip(base_v + direct_v.sum(axis=0), 0.0, 1.0)
             out[sel] = np.einsum("nkc,nk->nc", colour_v[tri], w[:, :, 0])
             return
-        base = np.sum(base_v[tri] * w, axis=1)
-        direct = np.stack([np.sum(dv[tri] * w, axis=1) for dv in direct_v]) if len(direct_v) else \
-            np.empty((0, sel.size, 3))
+        if frame.scene.render.kernels == "compiled":  # the sums below, without the (m, 3, 3) temporaries
+            base = np.empty((sel.size, 3))
+            direct = np.empty((len(direct_v), sel.size, 3))
+            for k, values in enumerate((base_v, *direct_v)):
+                kernels.barycentric_rows(values, obj.faces, hits.prim, hits.u, hits.v, sel,
+                                         base if k == 0 else direct[k - 1])
+        else:
+            base = np.sum(base_v[tri] * w, axis=1)
+            direct = np.stack([np.sum(dv[tri] * w, axis=1) for dv in direct_v]) if len(direct_v) else \
+                np.empty((0, sel.size, 3))
         lit = vectors.any_positive(direct)
     else:  # flat
         local_face = hits.prim[sel].astype(np.int64)
-        base_f, direct_f = _cached_lighting(frame, obj, side, "face", np.unique(local_face))
+        base_f, direct_f = _cached_lighting(frame, obj, side, "face", local_face)
         base = base_f[local_face]
         direct = direct_f[:, local_face]
         lit = vectors.any_positive(direct)

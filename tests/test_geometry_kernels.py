@@ -178,3 +178,36 @@ def test_media_after_interface_matches_the_numpy_stacks():
     kernels.media_after_interface(one, np.array([2, 0]), np.array([False, True]), e, c)
     np.testing.assert_array_equal(e, [0, 2])
     np.testing.assert_array_equal(c, [[0, 2, -1], [-1, 2, -1]])
+
+
+def test_barycentric_rows_is_the_numpy_sum():
+    rng = np.random.default_rng(9)
+    values = rng.normal(size=(60, 3))
+    faces = rng.integers(0, 60, size=(40, 3))
+    prim = rng.integers(0, 40, size=500).astype(np.int32)
+    u, v = rng.random(500), rng.random(500)
+    swap = u + v > 1
+    u[swap], v[swap] = 1 - u[swap], 1 - v[swap]
+    rows = rng.permutation(500)[:321]
+    w = np.stack([1 - u[rows] - v[rows], u[rows], v[rows]], axis=1)[:, :, None]
+    want = np.sum(values[faces[prim[rows]]] * w, axis=1)
+    got = np.empty((321, 3))
+    kernels.barycentric_rows(values, faces, prim, u, v, rows, got)
+    np.testing.assert_array_equal(got, want)  # the same products, summed in the same order
+    # at a vertex (u = v = 0) the value is that vertex's, exactly
+    u[rows[0]] = v[rows[0]] = 0.0
+    kernels.barycentric_rows(values, faces, prim, u, v, rows[:1], got[:1])
+    np.testing.assert_array_equal(got[0], values[faces[prim[rows[0]], 0]])
+
+
+def test_face_centroids_are_the_numpy_mean():
+    rng = np.random.default_rng(10)
+    vertices = rng.normal(size=(50, 3)) * 10.0 ** rng.integers(-3, 4, size=(50, 1))
+    faces = rng.integers(0, 50, size=(70, 3))
+    index = rng.permutation(70)[:40]
+    got = np.empty((40, 3))
+    kernels.face_centroids(vertices, faces, index, got)
+    np.testing.assert_array_equal(got, vertices[faces[index]].mean(axis=1))
+    one = np.array([[0.0, 0.0, 0.0], [3.0, 0.0, 0.0], [0.0, 6.0, 0.0]])
+    kernels.face_centroids(one, np.array([[0, 1, 2]]), np.array([0]), got[:1])
+    np.testing.assert_array_equal(got[0], [1.0, 2.0, 0.0])  # by hand
