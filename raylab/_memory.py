@@ -29,9 +29,11 @@ __all__ = ["keep_freed_memory"]
 
 _M_TRIM_THRESHOLD = -1  # glibc <malloc.h>
 _M_MMAP_THRESHOLD = -3
-#: Allocations below this come from the heap (and are reused once freed): above the largest
-#: band array, below nothing a frame needs (a 3840x2160 float32 RGB image is 95 MiB).
-MMAP_THRESHOLD = 256 << 20
+#: Allocations below this come from the heap (and are reused once freed): glibc's largest
+#: accepted value on 64-bit systems (``HEAP_MAX_SIZE / 2``), above every band array (a band of
+#: 2^17 hits holds 3 MiB per (n, 3) float64 array). A frame's own image above it (95 MiB at
+#: 3840x2160) is still mapped afresh, once per frame (about 300 faults).
+MMAP_THRESHOLD = 32 << 20
 #: Free memory at the top of the heap kept for reuse instead of being returned to the system.
 TRIM_THRESHOLD = 1 << 30
 
