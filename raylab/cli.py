@@ -90,6 +90,25 @@ def _materials_command(args) -> int:
     return 0
 
 
+def _bench_script() -> Path:
+    """``benchmarks/bench_frames.py`` of the source tree this package runs from."""
+    return Path(__file__).resolve().parents[1] / "benchmarks" / "bench_frames.py"
+
+
+def _bench_command(args) -> int:
+    import importlib.util
+
+    script = _bench_script()
+    if not script.is_file():
+        raise UserError(f"bench: {script} not found: the benchmarks live in the source tree "
+                        "(a clone installed with `pip install -e .`)")
+    spec = importlib.util.spec_from_file_location("raylab_bench_frames", script)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    argv = (["--quick"] if args.quick else []) + (["--write-baseline"] if args.write_baseline else [])
+    return int(module.main(argv) or 0)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="raylab",
@@ -114,6 +133,17 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("materials", help="list the material presets (the course's 24 teapots)")
     p.set_defaults(func=_materials_command)
+
+    p = sub.add_parser("bench", help="run the frame benchmarks (benchmarks/bench_frames.py)",
+                       description="Seconds per frame and per stage, rays, Mrays/s, peak memory and the "
+                       "frame / backend-ray-time ratio of the standard scenes, plus thread, pixel, "
+                       "triangle and light scaling; a table, and results/bench_frames.json. See "
+                       "benchmarks/README.md.")
+    group = p.add_mutually_exclusive_group()
+    group.add_argument("--quick", action="store_true", help="the 512x512 scenes only")
+    group.add_argument("--write-baseline", action="store_true",
+                       help="regenerate benchmarks/baseline.json (the regression guard's ratio)")
+    p.set_defaults(func=_bench_command)
 
     try:
         from raylab import experiment
