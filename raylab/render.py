@@ -430,6 +430,11 @@ def _shade(frame, hits, directions, idx, out):
                 _shade_object(frame, obj, side, hits, directions, idx[sel], out)
 
 
+def _barycentric_weights(hits, sel):
+    """(m, 3) weights ``(1 − u − v, u, v)`` of the hits ``sel`` for their face's three vertices."""
+    return np.stack([1 - hits.u[sel] - hits.v[sel], hits.u[sel], hits.v[sel]], axis=1)
+
+
 def _shade_object(frame, obj, side, hits, directions, sel, out):
     """Colour of the hits ``sel`` of one object side, written to ``out[sel]``."""
     sign = -1.0 if (side == 1 and frame.scene.light_model.two_side) else 1.0
@@ -457,10 +462,9 @@ def _shade_object(frame, obj, side, hits, directions, sel, out):
     elif obj.shading == "gouraud":
         tri = obj.faces[hits.prim[sel]]
         base_v, direct_v = _cached_lighting(frame, obj, side, "vertex", tri)
-        w = np.stack([1 - hits.u[sel] - hits.v[sel], hits.u[sel], hits.v[sel]], axis=1)[:, :, None]
         if not any(shadows):  # GL: clamp at the vertices, then interpolate
             colour_v = np.clip(base_v + direct_v.sum(axis=0), 0.0, 1.0)
-            out[sel] = np.einsum("nkc,nk->nc", colour_v[tri], w[:, :, 0])
+            out[sel] = np.einsum("nkc,nk->nc", colour_v[tri], _barycentric_weights(hits, sel))
             return
         if frame.scene.render.kernels == "compiled":  # the sums below, without the (m, 3, 3) temporaries
             base = np.empty((sel.size, 3))
@@ -469,6 +473,7 @@ def _shade_object(frame, obj, side, hits, directions, sel, out):
                 kernels.barycentric_rows(values, obj.faces, hits.prim, hits.u, hits.v, sel,
                                          base if k == 0 else direct[k - 1])
         else:
+            w = _barycentric_weights(hits, sel)[:, :, None]
             base = np.sum(base_v[tri] * w, axis=1)
             direct = np.stack([np.sum(dv[tri] * w, axis=1) for dv in direct_v]) if len(direct_v) else \
                 np.empty((0, sel.size, 3))
