@@ -73,7 +73,8 @@ def _render_command(args) -> int:
     kinds = ", ".join(f"{k} {v:,}" for k, v in rays.items() if v)
     print(
         f"{out}: {stats['width']}x{stats['height']} spp {stats['spp']}, rays {stats['rays_total']:,} "
-        f"({kinds}), {stats['seconds']['total']:.3f} s on {stats['threads']} threads ({stats['backend']})"
+        f"({kinds}), {stats['seconds']['total']:.3f} s, {stats['bands']} band(s) on {stats['band_workers']} "
+        f"of {stats['threads']} threads ({stats['backend']})"
     )
     return 0
 
