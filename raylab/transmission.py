@@ -112,7 +112,12 @@ def transmitted(frame, hits, directions, idx, depth, channel=None, media=None):
         crossed = np.where(leaving[:, None], outside_stacks, _with(stacks, geom))  # after refraction
     n_outside = np.where(enclosing >= 0, table[np.maximum(enclosing, 0), 1], frame.scene.render.medium_ior)
     eta = ior / n_outside  # n_back / n_front of the outward normal ng
-    bent, tir = refract(d, ng, eta)
+    if frame.scene.render.kernels == "compiled":
+        from raylab.shading.kernels import refract_compiled
+
+        bent, tir = refract_compiled(d, ng, eta)  # refract's values, bit for bit
+    else:
+        bent, tir = refract(d, ng, eta)
     if mode == "snell":
         out = np.empty((idx.size, 3))
         for mask, kind, after in ((~tir, "refraction", crossed), (tir, "reflection", stacks)):

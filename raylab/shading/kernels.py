@@ -58,7 +58,7 @@ from raylab.shading.models import (
 )
 from raylab.shading.opengl import GLLight, GLMaterial
 
-__all__ = ["light_terms_compiled", "lighting_compiled", "shadowed_sum_compiled"]
+__all__ = ["light_terms_compiled", "lighting_compiled", "refract_compiled", "shadowed_sum_compiled"]
 
 #: Integer codes of the model variants the kernel implements.
 _SPECULAR_CODES = {"blinn-phong": 0, "phong": 1}
@@ -657,3 +657,71 @@ def shadowed_sum_compiled(base, direct, visibility, out, out_rows) -> None:
     if base.shape[0]:
         _shadowed_sum_kernel(np.ascontiguousarray(base), np.ascontiguousarray(direct),
                              np.ascontiguousarray(visibility), out, np.ascontiguousarray(out_rows, dtype=np.int64))
+
+
+# ---------------------------------------------------------------------------------------
+# Snell refraction
+# ---------------------------------------------------------------------------------------
+@numba.njit(**_JIT)
+def _refract_kernel(d, n, eta, eta_step, out, tir):
+    """``transparency.refract`` row by row, its operations in its order (see there)."""
+    for i in range(d.shape[0]):
+        e = eta[i * eta_step]
+        d0, d1, d2 = d[i, 0], d[i, 1], d[i, 2]
+        n0, n1, n2 = n[i, 0], n[i, 1], n[i, 2]
+        d_dot_n = d0 * n0 + d1 * n1 + d2 * n2
+        back = d_dot_n > 0.0
+        if back:  # arriving from the back side: flip n, invert eta
+            f0, f1, f2 = -n0, -n1, -n2
+            eta_f = 1.0 / e
+        else:
+            f0, f1, f2 = n0, n1, n2
+            eta_f = e
+        cos_i = abs(d_dot_n)
+        sin2_t = _maximum(1.0 - cos_i * cos_i, 0.0) / (eta_f * eta_f)
+        total = sin2_t > 1.0 or eta_f == 0.0
+        tir[i] = total
+        if eta_f == 1.0:  # no interface
+            out[i, 0], out[i, 1], out[i, 2] = d0, d1, d2
+        elif total:  # the mirror direction
+            k = 2.0 * d_dot_n
+            out[i, 0], out[i, 1], out[i, 2] = d0 - k * n0, d1 - k * n1, d2 - k * n2
+        else:
+            cos_t = math.sqrt(_maximum(1.0 - sin2_t, 0.0))
+            inv_eta = 1.0 / eta_f
+            k = inv_eta * cos_i - cos_t
+            out[i, 0] = inv_eta * d0 + k * f0
+            out[i, 1] = inv_eta * d1 + k * f1
+            out[i, 2] = inv_eta * d2 + k * f2
+
+
+def refract_compiled(d, n, eta):
+    """:func:`raylab.shading.transparency.refract` for (m, 3) float64 rows, compiled.
+
+    Parameters
+    ----------
+    d, n : (m, 3) float64 arrays
+        Unit incoming directions and unit normals.
+    eta : float or (m,) float64 array
+        Relative index ``n_back / n_front`` (> 0, ``inf`` allowed).
+
+    Returns
+    -------
+    direction : (m, 3) float64 ndarray
+    tir : (m,) bool ndarray
+        As ``refract`` returns them, bit for bit (the same operations in the same order; tested).
+    """
+    from raylab.shading.transparency import _check_eta
+
+    d = np.ascontiguousarray(d, dtype=np.float64)
+    n = np.ascontiguousarray(n, dtype=np.float64)
+    if d.ndim != 2 or d.shape[1] != 3 or n.shape != d.shape:
+        raise ValueError(f"d and n must have the same shape (m, 3), got {d.shape} and {n.shape}")
+    e = np.ascontiguousarray(np.atleast_1d(np.asarray(eta, dtype=np.float64)))
+    if e.shape not in ((1,), (d.shape[0],)):
+        raise ValueError(f"eta must be a number or have shape ({d.shape[0]},), got {e.shape}")
+    _check_eta(e)
+    out = np.empty_like(d)
+    tir = np.empty(d.shape[0], dtype=bool)
+    _refract_kernel(d, n, e, int(e.shape[0] != 1), out, tir)
+    return out, tir

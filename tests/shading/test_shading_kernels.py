@@ -296,3 +296,32 @@ def test_shadowed_sum_by_hand():
     assert np.all(out[[1, 3]] == -7.0)  # other rows untouched
     with pytest.raises(ValueError, match="dtypes differ"):
         shadowed_sum_compiled(base, direct, vis.astype(np.float64), out, np.array([0, 1, 2]))
+
+
+def test_refract_compiled_is_refract_bit_for_bit():
+    """Random unit rays and normals from both sides, grazing rays (d·n = 0 exactly), and indices
+    1 (no interface), inf, below and above 1 (total internal reflection both ways)."""
+    from raylab.shading.kernels import refract_compiled
+    from raylab.shading.transparency import refract
+
+    rng = np.random.default_rng(12)
+    m = 4000
+    d = rng.normal(size=(m, 3))
+    n = rng.normal(size=(m, 3))
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    n /= np.linalg.norm(n, axis=1, keepdims=True)
+    d[:100] = [1.0, 0.0, 0.0]  # grazing: d · n = 0 exactly
+    n[:100] = [0.0, 0.0, 1.0]
+    eta = rng.choice([1.0, 1.5, 1 / 1.5, 2.42, 1 / 2.42, np.inf, 1.0 + 2**-40], size=m)
+    want, want_tir = refract(d, n, eta)
+    got, tir = refract_compiled(d, n, eta)
+    np.testing.assert_array_equal(got, want)
+    np.testing.assert_array_equal(tir, want_tir)
+    assert tir.any() and not tir.all()
+    scalar, scalar_tir = refract_compiled(d, n, 1.33)  # one index for every row
+    np.testing.assert_array_equal(scalar, refract(d, n, 1.33)[0])
+    np.testing.assert_array_equal(scalar_tir, refract(d, n, 1.33)[1])
+    with pytest.raises(ValueError, match="eta must be > 0"):
+        refract_compiled(d, n, np.zeros(m))
+    with pytest.raises(ValueError, match="same shape"):
+        refract_compiled(d[:, :2], n, 1.5)
