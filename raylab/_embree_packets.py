@@ -504,6 +504,9 @@ def _occluded_kernel(
 ):  # pragma: no cover - numba
     """Cast packets [p_begin, p_end) (laid out as in _intersect_kernel) with rtcOccluded16.
 
+    The tile and packing block is written out here as in _intersect_kernel on purpose: moved into
+    shared helpers (inlined or not) both kernels measured 10-15% slower.
+
     hit[i] = True where ray i is occluded (Embree sets its tfar to -inf); -1 if scratch is
     misaligned, else 0.  Occlusion is a yes/no answer: ties need no re-cast.
     """

@@ -189,23 +189,13 @@ def _camera_row(s, r, row, offsets, ro, width, height, aspect_tan, tan_half, rig
             out[s, r, c, 0] = dx / length
             out[s, r, c, 1] = dy / length
             out[s, r, c, 2] = dz / length
-    elif offsets.shape[2] == cols:  # one offset per pixel
+    else:  # one offset per pixel, or a tile of them repeated across the row (no modulo)
+        tile = offsets.shape[2]
+        oc = 0
         for c in range(cols):
-            ox = offsets[s, ro, c, 0]
-            oy = offsets[s, ro, c, 1]
-            x = (2.0 * (c + ox) / width - 1.0) * aspect_tan
-            y = (1.0 - 2.0 * (row + oy) / height) * tan_half
-            dx = x * r0 + y * u0 + f0
-            dy = x * r1 + y * u1 + f1
-            dz = x * r2 + y * u2 + f2
-            length = math.sqrt(dx * dx + dy * dy + dz * dz)
-            out[s, r, c, 0] = dx / length
-            out[s, r, c, 1] = dy / length
-            out[s, r, c, 2] = dz / length
-    else:  # offsets tiled across the row
-        for c in range(cols):
-            ox = offsets[s, ro, c % offsets.shape[2], 0]
-            oy = offsets[s, ro, c % offsets.shape[2], 1]
+            ox = offsets[s, ro, oc, 0]
+            oy = offsets[s, ro, oc, 1]
+            oc = oc + 1 if oc + 1 < tile else 0
             x = (2.0 * (c + ox) / width - 1.0) * aspect_tan
             y = (1.0 - 2.0 * (row + oy) / height) * tan_half
             dx = x * r0 + y * u0 + f0

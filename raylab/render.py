@@ -195,6 +195,7 @@ class _Frame:
             self.ior_rgb = np.array(
                 [[np.broadcast_to(np.asarray(ior, dtype=np.float64), (3,)) for ior in o.ior] for o in self.objects]
             ).reshape(-1, 2, 3)
+            self.dispersive = np.any(self.ior_rgb != self.ior_rgb[..., :1], axis=(1, 2))  # per object
             self.tracer = geometry.tracer
             self.tracer.rays = {}
             self.tracer.recording = record_rays

@@ -40,8 +40,7 @@ def _ior_table(frame, channel):
 
 def _dispersive(frame, geom):
     """Whether any object hit has an index that differs between RGB channels."""
-    dispersive = np.any(frame.ior_rgb != frame.ior_rgb[..., :1], axis=(1, 2))  # per object
-    return bool(dispersive.any() and dispersive[geom].any())
+    return bool(frame.dispersive.any() and frame.dispersive[geom].any())
 
 
 def _continue(frame, origins_p, ng, error, directions, kind, depth, channel, media):
