@@ -168,6 +168,8 @@ def _pass_geometry(px, py, pz, nx, ny, nz, vx, vy, vz, prm, directional, has_spe
                    spot_code, w_att, w_gamma, w_inside, w_cos_i, w_lobe, w_spec):
     """Pass 1, every point: attenuation, the spot cosine, N·L and the specular lobe's cosine.
 
+    ``n`` and ``v`` come limited (``_pass_limits``, once per block for every light).
+
     No ``pow`` here, so LLVM vectorises the loop (IEEE division and square root are correctly
     rounded in SIMD too: the values are those of the scalar code, bit for bit).
     """
@@ -199,13 +201,13 @@ def _pass_geometry(px, py, pz, nx, ny, nz, vx, vy, vz, prm, directional, has_spe
         w_inside[i] = cos_gamma >= cos_cutoff if spot_code == 0 else cos_gamma > cos_cutoff  # cone: strict
         w_gamma[i] = _maximum(cos_gamma, zero)
         # -- Lambert and the specular lobe's cosine (its power only where the lobe is lit)
-        n0, n1, n2 = _limit(nx[i], ny[i], nz[i], zero, one)
+        n0, n1, n2 = nx[i], ny[i], nz[i]  # limited by _pass_limits
         cos_theta_i = n0 * wx + n1 * wy + n2 * wz  # n limited, wi finite
         w_cos_i[i] = cos_theta_i
         lobe = False
         cos_s = zero
         if has_specular and cos_theta_i > zero:  # else f_spec = 0, whatever the lobe (GL's f_i)
-            v0, v1, v2 = _limit(vx[i], vy[i], vz[i], zero, one)
+            v0, v1, v2 = vx[i], vy[i], vz[i]  # limited by _pass_limits
             if spec_code == 0:  # blinn-phong
                 hx, hy, hz, h_len = _normalize1(wx + v0, wy + v1, wz + v2, zero, one)
                 lobe = h_len > zero
@@ -243,44 +245,55 @@ def _pass_powers(prm, evaluate_spot, w_att, w_gamma, w_inside, w_lobe, w_spec):
 
 
 @numba.njit(**_JIT)
-def _pass_terms(prm, w_att, w_cos_i, w_spec, ambient_out, direct_out):
-    """Pass 3: the ambient and diffuse + specular terms, (m, 3) each (vectorises)."""
+def _pass_terms(prm, w_att, w_cos_i, w_spec, terms):
+    """Pass 3: the ambient and diffuse + specular terms, ``terms`` (6, k): rows 0-2 ambient,
+    3-5 direct, one per channel (structure of arrays: the loop vectorises).
+
+    ``scale = 0`` needs no branch: ``_term(0, x) = 0`` for every ``x``, NaN included.
+    """
     zero = prm[_ZERO]
     ca0, ca1, ca2 = prm[_CA], prm[_CA + 1], prm[_CA + 2]
     cd0, cd1, cd2 = prm[_CD], prm[_CD + 1], prm[_CD + 2]
     cs0, cs1, cs2 = prm[_CS], prm[_CS + 1], prm[_CS + 2]
     for i in range(w_att.shape[0]):
         scale = w_att[i]
-        if scale == zero:  # _term(0, x) = 0 for every x, NaN included: every term is 0
-            ambient_out[i, 0] = zero
-            ambient_out[i, 1] = zero
-            ambient_out[i, 2] = zero
-            direct_out[i, 0] = zero
-            direct_out[i, 1] = zero
-            direct_out[i, 2] = zero
-        else:
-            t_diffuse = _term(scale, _maximum(w_cos_i[i], zero), zero)
-            t_specular = _term(scale, w_spec[i], zero)
-            ambient_out[i, 0] = _term(scale, ca0, zero)
-            ambient_out[i, 1] = _term(scale, ca1, zero)
-            ambient_out[i, 2] = _term(scale, ca2, zero)
-            direct_out[i, 0] = _term(t_diffuse, cd0, zero) + _term(t_specular, cs0, zero)
-            direct_out[i, 1] = _term(t_diffuse, cd1, zero) + _term(t_specular, cs1, zero)
-            direct_out[i, 2] = _term(t_diffuse, cd2, zero) + _term(t_specular, cs2, zero)
+        t_diffuse = _term(scale, _maximum(w_cos_i[i], zero), zero)
+        t_specular = _term(scale, w_spec[i], zero)
+        terms[0, i] = _term(scale, ca0, zero)
+        terms[1, i] = _term(scale, ca1, zero)
+        terms[2, i] = _term(scale, ca2, zero)
+        terms[3, i] = _term(t_diffuse, cd0, zero) + _term(t_specular, cs0, zero)
+        terms[4, i] = _term(t_diffuse, cd1, zero) + _term(t_specular, cs1, zero)
+        terms[5, i] = _term(t_diffuse, cd2, zero) + _term(t_specular, cs2, zero)
 
 
 @numba.njit(**_JIT)
-def _light_block(soa, prm, flags, spec_code, att_code, spot_code, work, lit, ambient_out, direct_out):
-    """One light at the points of one block: ``soa`` (9, k) rows p, n, wo; ``work`` (6, k) scratch;
-    ``lit`` (2, k) bool scratch. The light's three passes (see the module)."""
-    k = ambient_out.shape[0]
+def _pass_limits(soa, k, zero, one):
+    """The normals (rows 3-5) and viewer directions (rows 6-8) of a block, limited in place
+    (``models._limit_direction``): they are the same for every light, so once per block."""
+    for i in range(k):
+        soa[3, i], soa[4, i], soa[5, i] = _limit(soa[3, i], soa[4, i], soa[5, i], zero, one)
+        soa[6, i], soa[7, i], soa[8, i] = _limit(soa[6, i], soa[7, i], soa[8, i], zero, one)
+
+
+@numba.njit(**_JIT)
+def _light_block(soa, k, prm, flags, spec_code, att_code, spot_code, work, lit, terms):
+    """One light at the first ``k`` points of a block: ``soa`` (9, block) rows p, n, wo (n and wo
+    limited); ``work`` (4, block) and ``lit`` (2, block) scratch; ``terms`` (6, block) receives
+    the ambient and direct terms (``_pass_terms``). The light's three passes (see the module)."""
     directional, spot180, has_specular = flags[0], flags[1], flags[2]
-    _pass_geometry(soa[0, :k], soa[1, :k], soa[2, :k], soa[3, :k], soa[4, :k], soa[5, :k], soa[6, :k],
-                   soa[7, :k], soa[8, :k], prm, directional, has_specular, spec_code, att_code, spot_code,
-                   work[0, :k], work[1, :k], lit[0, :k], work[2, :k], lit[1, :k], work[3, :k])
+    if directional == 0 and has_specular == 1 and spec_code == 0 and att_code == 0 and spot_code == 0:
+        # the OpenGL defaults with a positional light: constant flags, so LLVM specialises the loop
+        _pass_geometry(soa[0, :k], soa[1, :k], soa[2, :k], soa[3, :k], soa[4, :k], soa[5, :k], soa[6, :k],
+                       soa[7, :k], soa[8, :k], prm, 0, 1, 0, 0, 0,
+                       work[0, :k], work[1, :k], lit[0, :k], work[2, :k], lit[1, :k], work[3, :k])
+    else:
+        _pass_geometry(soa[0, :k], soa[1, :k], soa[2, :k], soa[3, :k], soa[4, :k], soa[5, :k], soa[6, :k],
+                       soa[7, :k], soa[8, :k], prm, directional, has_specular, spec_code, att_code, spot_code,
+                       work[0, :k], work[1, :k], lit[0, :k], work[2, :k], lit[1, :k], work[3, :k])
     _pass_powers(prm, not (spot_code == 0 and spot180), work[0, :k], work[1, :k], lit[0, :k], lit[1, :k],
                  work[3, :k])
-    _pass_terms(prm, work[0, :k], work[2, :k], work[3, :k], ambient_out, direct_out)
+    _pass_terms(prm, work[0, :k], work[2, :k], work[3, :k], terms[:, :k])
 
 
 @numba.njit(parallel=True, **_JIT)
@@ -291,8 +304,10 @@ def _light_terms_kernel(p, n, wo, wo_step, prm, flags, spec_code, att_code, spot
     for b in numba.prange(blocks):
         lo = b * _BLOCK
         hi = min(m, lo + _BLOCK)
+        k = hi - lo
         soa = np.empty((9, _BLOCK), dtype=p.dtype)
-        work = np.empty((6, _BLOCK), dtype=p.dtype)
+        work = np.empty((4, _BLOCK), dtype=p.dtype)
+        terms = np.empty((6, _BLOCK), dtype=p.dtype)
         lit = np.empty((2, _BLOCK), dtype=np.bool_)
         for i in range(lo, hi):
             j = i * wo_step
@@ -305,8 +320,13 @@ def _light_terms_kernel(p, n, wo, wo_step, prm, flags, spec_code, att_code, spot
             soa[6, i - lo] = wo[j, 0]
             soa[7, i - lo] = wo[j, 1]
             soa[8, i - lo] = wo[j, 2]
-        _light_block(soa, prm, flags, spec_code, att_code, spot_code, work, lit, ambient_out[lo:hi],
-                     direct_out[lo:hi])
+        _pass_limits(soa, k, prm[_ZERO], prm[_ONE])
+        _light_block(soa, k, prm, flags, spec_code, att_code, spot_code, work, lit, terms)
+        for i in range(lo, hi):
+            s = i - lo
+            for c in range(3):
+                ambient_out[i, c] = terms[c, s]
+                direct_out[i, c] = terms[3 + c, s]
 
 
 @lru_cache(maxsize=256)
@@ -462,12 +482,28 @@ def light_terms_compiled(
 # Every light at once: the unshadowed sums the renderer needs per hit
 # ---------------------------------------------------------------------------------------
 @numba.njit(**_JIT)
+def _viewer_from_rays(d, soa, k):
+    """``wo = −vectors.unit(d)`` in float64 (zero rows stay zero), rounded into rows 6-8 of
+    ``soa`` as ``astype`` rounds; ``d`` (3, block) float64, one ray direction per column."""
+    for i in range(k):
+        x, y, z = d[0, i], d[1, i], d[2, i]
+        length = math.sqrt(x * x + y * y + z * z)
+        if not length > 0:
+            length = 1.0
+        soa[6, i] = -(x / length)
+        soa[7, i] = -(y / length)
+        soa[8, i] = -(z / length)
+
+
+@numba.njit(**_JIT)
 def _lighting_kernel(p, rows, n, sign, wo, wo_step, wo_from_rays, prms, flags, spec_code, att_code, spot_code,
-                     base, soa, work, lit, ambient, base_out, direct_out, lit_out):
+                     base, soa, rays, work, lit, terms, base_out, direct_out, lit_out):
     """``lighting_compiled``'s loop, block by block: the points are gathered and rounded to the
-    working dtype (the dtype of ``soa``; storing rounds exactly as ``astype`` does), then every
-    light's three passes run on the block (see the module)."""
+    working dtype (the dtype of ``soa``; storing rounds exactly as ``astype`` does), the viewer
+    directions computed (``rays``: float64 scratch) and limited, then every light's three passes
+    run on the block (see the module)."""
     zero = prms[0, _ZERO]
+    one = prms[0, _ONE]
     m = rows.shape[0]
     for lo in range(0, m, _BLOCK):
         hi = min(m, lo + _BLOCK)
@@ -482,28 +518,32 @@ def _lighting_kernel(p, rows, n, sign, wo, wo_step, wo_from_rays, prms, flags, s
             soa[4, s] = sign * n[i, 1]
             soa[5, s] = sign * n[i, 2]
             q = j * wo_step
-            x, y, z = wo[q, 0], wo[q, 1], wo[q, 2]
-            if wo_from_rays:  # -vectors.unit(direction): zero rows stay zero
-                length = math.sqrt(x * x + y * y + z * z)
-                if not length > 0:
-                    length = 1.0
-                x, y, z = -(x / length), -(y / length), -(z / length)
-            soa[6, s] = x
-            soa[7, s] = y
-            soa[8, s] = z
+            if wo_from_rays:
+                rays[0, s] = wo[q, 0]
+                rays[1, s] = wo[q, 1]
+                rays[2, s] = wo[q, 2]
+            else:
+                soa[6, s] = wo[q, 0]
+                soa[7, s] = wo[q, 1]
+                soa[8, s] = wo[q, 2]
             base_out[i, 0] = base[0]
             base_out[i, 1] = base[1]
             base_out[i, 2] = base[2]
+        if wo_from_rays:
+            _viewer_from_rays(rays, soa, k)
+        _pass_limits(soa, k, zero, one)
         for li in range(prms.shape[0]):
-            _light_block(soa, prms[li], flags[li], spec_code, att_code, spot_code, work, lit, ambient[:k],
-                         direct_out[li, lo:hi])
+            _light_block(soa, k, prms[li], flags[li], spec_code, att_code, spot_code, work, lit, terms)
             for i in range(lo, hi):  # the lights added in order, in float64
                 s = i - lo
-                base_out[i, 0] += ambient[s, 0]
-                base_out[i, 1] += ambient[s, 1]
-                base_out[i, 2] += ambient[s, 2]
-                lit_out[li, i] = direct_out[li, i, 0] > zero or direct_out[li, i, 1] > zero or \
-                    direct_out[li, i, 2] > zero
+                base_out[i, 0] += terms[0, s]
+                base_out[i, 1] += terms[1, s]
+                base_out[i, 2] += terms[2, s]
+                d0, d1, d2 = terms[3, s], terms[4, s], terms[5, s]
+                direct_out[li, i, 0] = d0
+                direct_out[li, i, 1] = d1
+                direct_out[li, i, 2] = d2
+                lit_out[li, i] = d0 > zero or d1 > zero or d2 > zero
 
 
 def lighting_compiled(
@@ -608,8 +648,8 @@ def lighting_compiled(
     block = min(_BLOCK, m)
     _lighting_kernel(p, rows, n, float(normal_sign), w, step, bool(wo_from_rays), prms, flags, spec_code, att_code,
                      spot_code, np.ascontiguousarray(base, dtype=np.float64), np.empty((9, block), dtype=dtype),
-                     np.empty((6, block), dtype=dtype), np.empty((2, block), dtype=bool),
-                     np.empty((block, 3), dtype=dtype), base_rgb, direct_rgb, lit)
+                     np.empty((3, block)), np.empty((4, block), dtype=dtype), np.empty((2, block), dtype=bool),
+                     np.empty((6, block), dtype=dtype), base_rgb, direct_rgb, lit)
     return base_rgb, direct_rgb, lit
 
 
