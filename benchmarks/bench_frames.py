@@ -12,7 +12,8 @@ shadows, Phong shading, OpenGL equation, 1 spp) at 512x512 and 1024x1024; (b)
 ``benchmarks/scenes/glass.toml`` (the same with a glass sphere, Snell, depth 8); (c)
 ``configs/teapot_gallery.toml``. Each frame: median of 5 renders after a warm-up. The rays of one
 frame are recorded as they are cast (``Tracer.recording``) and re-cast by the backend alone in the
-same process (median of 5): ``ratio = frame / rays``. The frame is warm: ``render`` keeps the
+same process (median of 5), batches side by side on the tracer's threads as the frame's bands cast
+them (``Tracer.cast_only``): ``ratio = frame / rays``. The frame is warm: ``render`` keeps the
 Embree scene of the same objects between calls (``raylab.scene_geometry.GEOMETRY_CACHE_SIZE``),
 so the BVH build is paid by the first frame only; the first (cold) frame and the build seconds
 are reported beside it. The pixel sweep reuses the geometry too (only the camera changes). Peak

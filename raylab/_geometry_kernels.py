@@ -8,6 +8,7 @@ test reference:
 - ``phong_normals``: ``raylab.shading.interpolation.phong_normals``;
 - ``shadow_rays``: the origins, directions and ``tfar`` of shadow rays toward a positional
   light, as ``raylab.render._shadow_visibility`` builds them with ``trace.offset_origins``;
+  ``shadow_rays_packed`` writes them as ``pack_rays`` would pack them;
 - ``camera_directions``: ``raylab.scene.camera.camera_rays``' directions;
 - ``pack_rays``: the float32 rays handed to Embree, degenerate rays made null;
 - ``media_after_interface``: ``raylab.transmission``'s medium stacks at an interface;
@@ -122,12 +123,42 @@ def phong_normals(vertex_normals, faces, face, u, v, rows, face_normals, out):
             out[i, 2] = face_normals[f, 2]
 
 
+@numba.njit(inline="always", **_JIT)
+def _shadow_ray(points, ng, error, j, lx, ly, lz, light_short, gamma):
+    """The shadow ray from point ``j`` toward the light ``(lx, ly, lz)``, float64:
+    ``(ox, oy, oz, dx, dy, dz, tfar)`` (see ``shadow_rays``)."""
+    px = points[j, 0]
+    py = points[j, 1]
+    pz = points[j, 2]
+    nx = ng[j, 0]
+    ny = ng[j, 1]
+    nz = ng[j, 2]
+    s = (lx - px) * nx + (ly - py) * ny + (lz - pz) * nz
+    push = (1.0 if s >= 0.0 else -1.0) * error[j]
+    ox = px + push * nx
+    oy = py + push * ny
+    oz = pz + push * nz
+    dx = lx - ox
+    dy = ly - oy
+    dz = lz - oz
+    ax = abs(ox)
+    ay = abs(oy)
+    az = abs(oz)
+    mag = ax if ax > 0.0 else 0.0  # a NaN component is skipped
+    mag = ay if ay > mag else mag
+    mag = az if az > mag else mag
+    distance = math.sqrt(dx * dx + dy * dy + dz * dz)
+    short = gamma * (light_short + mag)
+    return ox, oy, oz, dx, dy, dz, (1.0 - short / distance if distance > short else 0.0)
+
+
 @numba.njit(**_JIT)
 def shadow_rays(points, ng, error, index, light, light_short, gamma, origins, directions, tfar):
     """Shadow rays toward a positional light from the points ``index`` (float32 out, for Embree).
 
     origin = p + sign(ng·(L − p)) · error · ng (sign +1 where ng·(L − p) >= 0); direction = L − origin;
     tfar = 1 − short / |direction| with short = γ (‖L‖∞ + ‖origin‖∞), 0 when |direction| <= short.
+    ``origins`` (float64 here) and ``directions`` and ``tfar`` take any float dtype.
     """
     _check3(points)
     _check3(ng)
@@ -137,36 +168,32 @@ def shadow_rays(points, ng, error, index, light, light_short, gamma, origins, di
     ly = light[1]
     lz = light[2]
     for i in range(index.shape[0]):
-        j = index[i]
-        px = points[j, 0]
-        py = points[j, 1]
-        pz = points[j, 2]
-        nx = ng[j, 0]
-        ny = ng[j, 1]
-        nz = ng[j, 2]
-        s = (lx - px) * nx + (ly - py) * ny + (lz - pz) * nz
-        push = (1.0 if s >= 0.0 else -1.0) * error[j]
-        ox = px + push * nx
-        oy = py + push * ny
-        oz = pz + push * nz
-        dx = lx - ox
-        dy = ly - oy
-        dz = lz - oz
+        ox, oy, oz, dx, dy, dz, tf = _shadow_ray(points, ng, error, index[i], lx, ly, lz, light_short, gamma)
         origins[i, 0] = ox
         origins[i, 1] = oy
         origins[i, 2] = oz
         directions[i, 0] = dx
         directions[i, 1] = dy
         directions[i, 2] = dz
-        ax = abs(ox)
-        ay = abs(oy)
-        az = abs(oz)
-        mag = ax if ax > 0.0 else 0.0  # a NaN component is skipped
-        mag = ay if ay > mag else mag
-        mag = az if az > mag else mag
-        distance = math.sqrt(dx * dx + dy * dy + dz * dz)
-        short = gamma * (light_short + mag)
-        tfar[i] = 1.0 - short / distance if distance > short else 0.0
+        tfar[i] = tf
+
+
+@numba.njit(**_JIT)
+def shadow_rays_packed(points, ng, error, index, light, light_short, gamma, null_origin, o32, d32, t32):
+    """``shadow_rays`` written straight into Embree's float32 rays: what ``pack_rays`` makes of
+    ``shadow_rays``' output (each value rounded to float32 once, the same null-ray rule), without
+    the float64 origins in between."""
+    _check3(points)
+    _check3(ng)
+    _check3(o32)
+    _check3(d32)
+    lx = light[0]
+    ly = light[1]
+    lz = light[2]
+    for i in range(index.shape[0]):
+        ox, oy, oz, dx, dy, dz, tf = _shadow_ray(points, ng, error, index[i], lx, ly, lz, light_short, gamma)
+        _pack_ray(np.float32(ox), np.float32(oy), np.float32(oz), np.float32(dx), np.float32(dy),
+                  np.float32(dz), np.float32(tf), null_origin, i, o32, d32, t32)
 
 
 @numba.njit(**_JIT)
@@ -243,6 +270,20 @@ def _finite3(x, y, z):
     return math.isfinite(x) & math.isfinite(y) & math.isfinite(z)
 
 
+@numba.njit(inline="always", **_JIT)
+def _pack_ray(ox, oy, oz, dx, dy, dz, tf, null_origin, i, o32, d32, t32):
+    """Store float32 ray ``i``, or the null ray where it is degenerate (see ``pack_rays``)."""
+    ok = _finite3(ox, oy, oz) & _finite3(dx, dy, dz) & ((dx != 0) | (dy != 0) | (dz != 0)) & (tf > 0)
+    zero = np.float32(0)
+    o32[i, 0] = ox if ok else null_origin[0]
+    o32[i, 1] = oy if ok else null_origin[1]
+    o32[i, 2] = oz if ok else null_origin[2]
+    d32[i, 0] = dx if ok else zero
+    d32[i, 1] = dy if ok else zero
+    d32[i, 2] = dz if ok else np.float32(1)
+    t32[i] = tf if ok else zero
+
+
 @numba.njit(**_JIT)
 def pack_rays(origins, origin_step, directions, tfar, tfar_given, null_origin, o32, d32, t32):
     """float32 rays for Embree; a degenerate ray (non-finite or zero direction, non-finite origin,
@@ -254,49 +295,22 @@ def pack_rays(origins, origin_step, directions, tfar, tfar_given, null_origin, o
     _check3(o32)
     _check3(d32)
     n = directions.shape[0]
-    zx = null_origin[0]
-    zy = null_origin[1]
-    zz = null_origin[2]
-    zero = np.float32(0)
-    one = np.float32(1)
     inf = np.float32(np.inf)
     if n == 0:
         return
-    if origin_step == 0:  # one origin: its test and rounding are invariant
+    if origin_step == 0:  # one origin: its rounding is invariant
         sx = np.float32(origins[0, 0])
         sy = np.float32(origins[0, 1])
         sz = np.float32(origins[0, 2])
-        sfin = _finite3(sx, sy, sz)
         for i in range(n):
-            dx = np.float32(directions[i, 0])
-            dy = np.float32(directions[i, 1])
-            dz = np.float32(directions[i, 2])
-            tf = np.float32(tfar[i]) if tfar_given else inf
-            ok = sfin & _finite3(dx, dy, dz) & ((dx != 0) | (dy != 0) | (dz != 0)) & (tf > 0)
-            o32[i, 0] = sx if ok else zx
-            o32[i, 1] = sy if ok else zy
-            o32[i, 2] = sz if ok else zz
-            d32[i, 0] = dx if ok else zero
-            d32[i, 1] = dy if ok else zero
-            d32[i, 2] = dz if ok else one
-            t32[i] = tf if ok else zero
+            _pack_ray(sx, sy, sz, np.float32(directions[i, 0]), np.float32(directions[i, 1]),
+                      np.float32(directions[i, 2]), np.float32(tfar[i]) if tfar_given else inf, null_origin, i,
+                      o32, d32, t32)
     else:
         for i in range(n):
-            ox = np.float32(origins[i, 0])
-            oy = np.float32(origins[i, 1])
-            oz = np.float32(origins[i, 2])
-            dx = np.float32(directions[i, 0])
-            dy = np.float32(directions[i, 1])
-            dz = np.float32(directions[i, 2])
-            tf = np.float32(tfar[i]) if tfar_given else inf
-            ok = _finite3(ox, oy, oz) & _finite3(dx, dy, dz) & ((dx != 0) | (dy != 0) | (dz != 0)) & (tf > 0)
-            o32[i, 0] = ox if ok else zx
-            o32[i, 1] = oy if ok else zy
-            o32[i, 2] = oz if ok else zz
-            d32[i, 0] = dx if ok else zero
-            d32[i, 1] = dy if ok else zero
-            d32[i, 2] = dz if ok else one
-            t32[i] = tf if ok else zero
+            _pack_ray(np.float32(origins[i, 0]), np.float32(origins[i, 1]), np.float32(origins[i, 2]),
+                      np.float32(directions[i, 0]), np.float32(directions[i, 1]), np.float32(directions[i, 2]),
+                      np.float32(tfar[i]) if tfar_given else inf, null_origin, i, o32, d32, t32)
 
 
 @numba.njit(**_JIT)

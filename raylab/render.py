@@ -339,7 +339,8 @@ def _cached_lighting_locked(frame, obj, side, kind, seen):
 
 
 def _shadow_visibility(frame, points, ng, error, light, index):
-    """Visibility in [0, 1] of ``light`` from the points ``index`` (1: unoccluded), (m,).
+    """Visibility in [0, 1] of ``light`` from the points ``index`` (1: unoccluded), (m,): float64,
+    or bool (True: unoccluded) in a scene without transparent objects.
 
     Opaque occluders block the light; each transparent surface crossed (t < 1) scales it by
     ``1 − t``, so a closed glass object passes ``(1 − t)²`` (entering and leaving), the same rule
@@ -353,21 +354,31 @@ def _shadow_visibility(frame, points, ng, error, light, index):
         directions = np.broadcast_to(_unit(position), points.shape)
         origins = offset_origins(points, ng, directions, error)
         tfar = np.full(points.shape[0], np.inf)
-    else:  # compiled: origins pushed past the error bound, stopping short of the light
+        occluded = frame.tracer.occluded(origins, directions, tfar=tfar, kind="shadow", threads=frame.ray_threads)
+    else:  # compiled: origins pushed past the error bound, stopping short of the light, packed for Embree
         n = index.shape[0]
-        origins, directions, tfar = np.empty((n, 3)), np.empty((n, 3), np.float32), np.empty(n, np.float32)
-        kernels.shadow_rays(np.ascontiguousarray(points), np.ascontiguousarray(ng), np.ascontiguousarray(error),
-                            np.asarray(index, dtype=np.int64), position, float(np.max(np.abs(position))),
-                            OFFSET_GAMMA, origins, directions, tfar)
-    occluded = frame.tracer.occluded(origins, directions, tfar=tfar, kind="shadow", threads=frame.ray_threads)
+        points, ng, error = np.ascontiguousarray(points), np.ascontiguousarray(ng), np.ascontiguousarray(error)
+        index = np.asarray(index, dtype=np.int64)
+        light_short = float(np.max(np.abs(position)))
+        o32, d32, t32 = np.empty((n, 3), np.float32), np.empty((n, 3), np.float32), np.empty(n, np.float32)
+        kernels.shadow_rays_packed(points, ng, error, index, position, light_short, OFFSET_GAMMA,
+                                   frame.tracer.null_origin, o32, d32, t32)
+        occluded = frame.tracer.occluded_packed(o32, d32, t32, kind="shadow", threads=frame.ray_threads)
     if not frame.plan.transparent_objects:
-        return np.where(occluded, 0.0, 1.0)
+        return ~occluded
     # only segments that meet something are walked surface by surface (an any-hit query first)
     vis = np.ones(occluded.shape[0])
     blocked = np.flatnonzero(occluded)
     if blocked.size:
-        vis[blocked] = _transmitted_visibility(frame, origins[blocked], directions[blocked],
-                                               np.asarray(tfar)[blocked])
+        if light.position[3] != 0.0:  # the float64 origins of the rays walked
+            m = blocked.size
+            origins, directions, tfar = np.empty((m, 3)), np.empty((m, 3), np.float32), np.empty(m, np.float32)
+            kernels.shadow_rays(points, ng, error, index[blocked], position, light_short, OFFSET_GAMMA,
+                                origins, directions, tfar)
+            vis[blocked] = _transmitted_visibility(frame, origins, directions, tfar)
+        else:
+            vis[blocked] = _transmitted_visibility(frame, origins[blocked], directions[blocked],
+                                                   np.asarray(tfar)[blocked])
     return vis
 
 

@@ -60,6 +60,18 @@ PARALLEL_REFINE_FROM = 1 << 16
 OFFSET_GAMMA = 16.0 * 2.0**-24
 
 
+_cast_pools: dict = {}
+_cast_pools_lock = threading.Lock()
+
+
+def _cast_pool(workers: int) -> ThreadPoolExecutor:
+    """The extra threads ``Tracer.cast_only`` casts on, kept for the process (one pool per size)."""
+    with _cast_pools_lock:
+        if workers not in _cast_pools:
+            _cast_pools[workers] = ThreadPoolExecutor(workers, thread_name_prefix="raylab-cast")
+        return _cast_pools[workers]
+
+
 def packets_available() -> bool:
     """Whether the packet backend can run here (Embree 4.x library found inside embreex)."""
     try:
@@ -301,7 +313,17 @@ class Tracer:
 
     def occluded(self, origins, directions, *, tfar=None, kind: str = "shadow", threads: int | None = None) -> np.ndarray:
         """True where something lies on the segment ``origins + t · directions``, ``0 <= t <= tfar``."""
-        o32, d32, tf32 = self._as_rays(origins, directions, tfar)
+        return self.occluded_packed(*self._as_rays(origins, directions, tfar), kind=kind, threads=threads)
+
+    @property
+    def null_origin(self) -> np.ndarray:
+        """(3,) float32: where a null ray starts (outside the scene's bounds; ``pack_rays``)."""
+        return self._null_origin
+
+    def occluded_packed(self, o32, d32, tf32, *, kind: str = "shadow", threads: int | None = None) -> np.ndarray:
+        """:meth:`occluded` of rays already packed as ``_as_rays`` packs them: float32, C-contiguous,
+        degenerate rays made null (``_geometry_kernels.pack_rays``' rule, e.g. by
+        ``shadow_rays_packed``). The packet backend still refuses unusable buffers."""
         n = d32.shape[0]
         self._count(kind, n)
         if self.recording is not None:
@@ -327,21 +349,49 @@ class Tracer:
         return out
 
     def cast_only(self, batches) -> float:
-        """Seconds the backend alone takes to cast recorded ``batches`` (no refinement, no counting)."""
+        """Seconds the backend alone takes to cast recorded ``batches`` (no refinement, no counting).
+
+        Cast the way the backend is fastest on the tracer's threads, as a frame's bands cast them:
+        with several batches, each batch on one thread and ``threads`` batches at once (workers
+        take the next batch as they finish); a single batch is split over the threads. (Casting
+        the batches one after another, each split over two threads, took 1.3-1.4x longer on
+        scene (a) at 1024²: that reference would flatter a frame's ratio.)
+        """
+        import itertools
         import time
 
-        start = time.perf_counter()
-        for query, o32, d32, tf32, tile_width, kind in batches:
-            if d32.shape[0] == 0 or self.faces.shape[0] == 0:
-                continue
+        todo = [b for b in batches if b[2].shape[0] and self.faces.shape[0]]
+        workers = min(self.threads, len(todo))
+        threads_per_batch = self.threads if workers <= 1 else 1
+        tasks = itertools.count()  # next() is atomic under the GIL
+
+        def cast(batch):
+            query, o32, d32, tf32, tile_width, kind = batch
             coherent = kind in COHERENT_KINDS
             if self._packets is not None:
                 if query == "intersect":
-                    self._packets.intersect(o32, d32, tf32, tile_width=tile_width, threads=self.threads, coherent=coherent)
+                    self._packets.intersect(o32, d32, tf32, tile_width=tile_width, threads=threads_per_batch,
+                                            coherent=coherent)
                 else:
-                    self._packets.occluded(o32, d32, tf32, threads=self.threads, coherent=coherent)
+                    self._packets.occluded(o32, d32, tf32, threads=threads_per_batch, coherent=coherent)
             else:
-                self._run_embreex(o32, d32, tf32, occluded=query == "occluded")
+                self._run_embreex(o32, d32, tf32, occluded=query == "occluded", threads=threads_per_batch)
+
+        def worker():
+            for k in tasks:
+                if k >= len(todo):
+                    return
+                cast(todo[k])
+
+        start = time.perf_counter()
+        if workers <= 1:
+            for batch in todo:
+                cast(batch)
+        else:
+            futures = [_cast_pool(workers - 1).submit(worker) for _ in range(workers - 1)]
+            worker()
+            for f in futures:
+                f.result()
         return time.perf_counter() - start
 
     def _empty_hits(self, n: int) -> Hits:
