@@ -67,6 +67,12 @@ KEEP_FREED_MEMORY = True
 #: bands of 512 rays, 3.4 ms on one).
 MIN_BAND_RAYS = 16384
 
+#: One sample per pixel and no transmission: hits are shaded straight into the float32 image
+#: rows (each colour rounded once, as copying the float64 buffer into the image rounds it), which
+#: saves a float64 colour buffer and its copy per band (4-10% of a scene (a) frame, measured
+#: interleaved). False sends them through the float64 buffer (tests compare the two).
+_SHADE_INTO_IMAGE = True
+
 
 @dataclass
 class Render:
@@ -522,10 +528,18 @@ def _shade_object(frame, obj, side, hits, directions, sel, out):
 # ---------------------------------------------------------------------------------------
 # Radiance along rays (surface colour + transmission)
 # ---------------------------------------------------------------------------------------
-def _radiance(frame, directions, hits, depth, channel=None, media=None):
-    """Colour seen along rays with closest ``hits``: background on a miss, else the blend."""
+def _radiance(frame, directions, hits, depth, channel=None, media=None, out=None):
+    """Colour seen along rays with closest ``hits``: background on a miss, else the blend.
+
+    ``out``: an (n, 3) array to write the colours into (the image's rows, float32, where the
+    frame has one sample per pixel and no transmission: the colours are rounded once, as the
+    float64 buffer would be when copied into the image); a new float64 array by default.
+    """
     n = directions.shape[0]
-    out = np.broadcast_to(frame.background, (n, 3)).copy()
+    if out is None:
+        out = np.broadcast_to(frame.background, (n, 3)).copy()
+    else:
+        out[...] = frame.background
     idx = np.flatnonzero(hits.hit)
     frame.hits += idx.size if depth == 0 else 0
     if idx.size == 0:
@@ -623,9 +637,11 @@ def _render(scene, geometry, start, source, build_seconds, record_rays, keep_tra
             flat_dirs = dirs.reshape(-1, 3)
         with ctx.timer("primary"):
             hits = ctx.tracer.intersect(eye, flat_dirs, kind="primary", tile_width=width, threads=ctx.ray_threads)
-        colour = _radiance(ctx, flat_dirs, hits, 0)
-        colour = colour.reshape(samples, nrows, width, 3)
-        image[rows] = colour[0] if samples == 1 else colour.mean(axis=0)
+        if samples == 1 and frame.plan.transmission is None and _SHADE_INTO_IMAGE:  # shaded in place
+            _radiance(ctx, flat_dirs, hits, 0, out=image[rows].reshape(-1, 3))
+        else:
+            colour = _radiance(ctx, flat_dirs, hits, 0).reshape(samples, nrows, width, 3)
+            image[rows] = colour[0] if samples == 1 else colour.mean(axis=0)
         depth[rows] = hits.t.reshape(samples, nrows, width)[0]
         object_id[rows] = hits.geom.reshape(samples, nrows, width)[0]
         return ctx

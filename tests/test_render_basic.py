@@ -86,3 +86,27 @@ def test_statistics_count_rays_and_hits():
     assert stats["rays"]["transmission"] == 0
     assert stats["width"] == 64 and stats["height"] == 64
     assert stats["seconds"]["total"] > 0
+
+
+@pytest.mark.parametrize("shading", ["flat", "gouraud", "phong", "exact"])
+@pytest.mark.parametrize("kernels", ["compiled", "numpy"])
+@pytest.mark.parametrize("shadows", [True, False])
+def test_shading_into_the_image_equals_the_float64_buffer(monkeypatch, shading, kernels, shadows):
+    """Frames of one sample without transmission are shaded straight into the float32 image;
+    the same frame through the float64 colour buffer, copied into the image, is the same bit
+    for bit (both round each colour once), background included."""
+    import raylab.render as render_module
+
+    config = _scene(shading, light_position=(2.0, 3.0, 4.0, 1.0))
+    config["objects"].append({"name": "floor", "shape": {"type": "plane", "size": [6.0, 6.0]},
+                              "translate": [0.0, -1.0, 0.0], "material": "white_plastic"})
+    config["render"] = {"kernels": kernels, "shadows": shadows}
+    scene = scene_from_dict(config)
+    direct = render(scene)
+    monkeypatch.setattr(render_module, "_SHADE_INTO_IMAGE", False)
+    buffered = render(scene)
+    assert 0 < np.count_nonzero(direct.object_id >= 0) < direct.object_id.size  # hits and misses
+    np.testing.assert_array_equal(direct.image, buffered.image)
+    np.testing.assert_array_equal(direct.depth, buffered.depth)
+    np.testing.assert_array_equal(direct.object_id, buffered.object_id)
+    assert np.all(direct.image[direct.object_id < 0] == np.float32(BACKGROUND))
