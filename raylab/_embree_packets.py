@@ -244,14 +244,37 @@ def available() -> bool:
 
 
 # --- aligned scratch ------------------------------------------------------------------
+def _address(a: np.ndarray) -> int:
+    """The data pointer of ``a`` (``a.ctypes.data`` builds a ctypes object: 10-20 us under the GIL)."""
+    return a.__array_interface__["data"][0]
+
+
 def _aligned_words(n_words: int, align: int = _ALIGN) -> np.ndarray:
     """Zeroed uint32 array of n_words whose data pointer is a multiple of align bytes."""
     raw = np.zeros(n_words * 4 + align, dtype=np.uint8)
-    offset = (-raw.ctypes.data) % align
+    offset = (-_address(raw)) % align
     out = raw[offset : offset + n_words * 4].view(np.uint32)
-    if out.ctypes.data % align:
+    if _address(out) % align:
         raise RuntimeError("could not align the packet scratch buffer")
     return out
+
+
+_SCRATCH = threading.local()
+
+
+def _worker_scratch(n_workers: int) -> list[np.ndarray]:
+    """One aligned scratch slice per worker of a cast, kept by the calling thread for its next
+    casts (the kernels initialise their scratch; allocating and checking it per cast cost tens of
+    microseconds under the GIL). Two casts from two threads never share one."""
+    kept = getattr(_SCRATCH, "slices", None)
+    if kept is None or len(kept) < n_workers:
+        scratch = _aligned_words(_SCRATCH_WORDS * n_workers)
+        kept = [scratch[k * _SCRATCH_WORDS : (k + 1) * _SCRATCH_WORDS] for k in range(n_workers)]
+        for s in kept:  # checked here too: a misaligned packet segfaults inside Embree
+            if _address(s) % _ALIGN:
+                raise RuntimeError("packet scratch is not 64-byte aligned")
+        _SCRATCH.slices = kept
+    return kept[:n_workers]
 
 
 # --- numba kernels ----------------------------------------------------------------------
@@ -647,13 +670,9 @@ def _run_chunks(kernel, fns, scene, flags, n_packets, threads, width, rest):
     if n_packets == 0:
         return 0
     n_tasks = 1 if threads == 1 else min(n_packets, threads * _TASKS_PER_THREAD)
-    bounds = np.linspace(0, n_packets, n_tasks + 1).astype(np.int64).tolist()
+    bounds = [n_packets * k // n_tasks for k in range(n_tasks + 1)]  # (np.linspace: 20-40 us under the GIL)
     n_workers = min(threads, n_tasks)
-    scratch = _aligned_words(_SCRATCH_WORDS * n_workers)
-    slices = [scratch[k * _SCRATCH_WORDS : (k + 1) * _SCRATCH_WORDS] for k in range(n_workers)]
-    for s in slices:  # checked here too: a misaligned packet segfaults inside Embree
-        if s.ctypes.data % _ALIGN:
-            raise RuntimeError("packet scratch is not 64-byte aligned")
+    slices = _worker_scratch(n_workers)
     tasks = itertools.count()  # next() is atomic under the GIL
 
     def worker(w):

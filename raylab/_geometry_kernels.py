@@ -13,7 +13,9 @@ test reference:
 - ``pack_rays``: the float32 rays handed to Embree, degenerate rays made null;
 - ``media_after_interface``: ``raylab.transmission``'s medium stacks at an interface;
 - ``barycentric_rows``: Gouraud's interpolation of per-vertex colours in ``raylab.render``;
-- ``face_centroids``: the points where flat shading lights its faces.
+- ``face_centroids``: the points where flat shading lights its faces;
+- ``group_hits``: the renderer's split of hits by object and side (``raylab.render._shade``);
+  ``put_rows``: ``out[rows] = values``.
 
 Serial loops (but ``camera_directions`` and ``refine_parallel``): numba's parallel launch costs
 more than these passes (measured 8 ms per batch with a busy second core); the ray casting
@@ -311,6 +313,45 @@ def pack_rays(origins, origin_step, directions, tfar, tfar_given, null_origin, o
             _pack_ray(np.float32(origins[i, 0]), np.float32(origins[i, 1]), np.float32(origins[i, 2]),
                       np.float32(directions[i, 0]), np.float32(directions[i, 1]), np.float32(directions[i, 2]),
                       np.float32(tfar[i]) if tfar_given else inf, null_origin, i, o32, d32, t32)
+
+
+@numba.njit(**_JIT)
+def put_rows(values, rows, out):
+    """``out[rows] = values`` (1-D; numpy's fancy assignment holds the GIL, this does not)."""
+    for i in range(rows.shape[0]):
+        out[rows[i]] = values[i]
+
+
+@numba.njit(**_JIT)
+def group_hits(idx, geom, n_objects, two_side, directions, ng, order, starts):
+    """The hit rows ``idx`` grouped by object and side, as ``raylab.render._shade`` splits them:
+    group ``2 · geom + back`` with ``back = vectors.dot(direction, ng) > 0`` when ``two_side``
+    (else 0). ``order`` (m,) receives the rows group by group, each group in the order of ``idx``
+    (a stable counting sort, as ``np.flatnonzero`` of each group's mask gives them);
+    ``starts`` (2 · n_objects + 1,) the group boundaries."""
+    _check3(directions)
+    _check3(ng)
+    m = idx.shape[0]
+    groups = 2 * n_objects
+    counts = np.zeros(groups, np.int64)
+    key = np.empty(m, np.int64)
+    for i in range(m):
+        r = idx[i]
+        back = 0
+        if two_side:
+            d = directions[r, 0] * ng[r, 0] + directions[r, 1] * ng[r, 1] + directions[r, 2] * ng[r, 2]
+            back = 1 if d > 0 else 0
+        k = 2 * geom[r] + back
+        key[i] = k
+        counts[k] += 1
+    starts[0] = 0
+    for g in range(groups):
+        starts[g + 1] = starts[g] + counts[g]
+    fill = starts[:groups].copy()
+    for i in range(m):
+        k = key[i]
+        order[fill[k]] = idx[i]
+        fill[k] += 1
 
 
 @numba.njit(**_JIT)

@@ -24,6 +24,7 @@ fixed-function result, and Gouraud then clamps at the vertices exactly as GL doe
 from __future__ import annotations
 
 import copy
+import itertools
 import math
 import threading
 import time
@@ -257,8 +258,12 @@ class _Frame:
 # Lighting at points
 # ---------------------------------------------------------------------------------------
 def _base_colour(frame, obj, side):
-    mat = obj.materials[side]
-    return np.asarray(mat.emission[:3]) + frame.model_ambient * np.asarray(mat.ambient[:3])
+    """``e_cm + a_cs · a_cm`` of one object side (3,) float64, computed once per frame."""
+    key = ("base", side)
+    if key not in obj.cache:
+        mat = obj.materials[side]
+        obj.cache[key] = np.asarray(mat.emission[:3]) + frame.model_ambient * np.asarray(mat.ambient[:3])
+    return obj.cache[key]
 
 
 def _lighting(frame, obj, side, points, normals, wo, *, rows=None, normal_sign=1.0, wo_from_rays=False):
@@ -354,7 +359,7 @@ def _shadow_visibility(frame, points, ng, error, light, index):
     along ``ng``, on the light's side; the ray stops short of a positional light by the light
     position's own error bound.
     """
-    position = np.asarray(light.position[:3], dtype=np.float64)
+    position = np.array(light.position[:3], dtype=np.float64)
     if light.position[3] == 0.0:
         points, ng, error = points[index], ng[index], error[index]
         directions = np.broadcast_to(_unit(position), points.shape)
@@ -365,7 +370,7 @@ def _shadow_visibility(frame, points, ng, error, light, index):
         n = index.shape[0]
         points, ng, error = np.ascontiguousarray(points), np.ascontiguousarray(ng), np.ascontiguousarray(error)
         index = np.asarray(index, dtype=np.int64)
-        light_short = float(np.max(np.abs(position)))
+        light_short = max(abs(float(x)) for x in light.position[:3])  # ‖L‖∞ (np.max: ~10 us under the GIL)
         o32, d32, t32 = np.empty((n, 3), np.float32), np.empty((n, 3), np.float32), np.empty(n, np.float32)
         kernels.shadow_rays_packed(points, ng, error, index, position, light_short, OFFSET_GAMMA,
                                    frame.tracer.null_origin, o32, d32, t32)
@@ -431,8 +436,18 @@ def _hit_transparency(frame, hits, directions, idx):
 # ---------------------------------------------------------------------------------------
 def _shade(frame, hits, directions, idx, out):
     """Surface colour I_t (clamped lighting) of hits ``idx``, written to ``out[idx]`` (float64)."""
-    geom = hits.geom[idx]
     two_side = frame.scene.light_model.two_side
+    if frame.scene.render.kernels == "compiled":  # one pass, without the GIL (a counting sort)
+        order = np.empty(idx.size, np.int64)
+        starts = np.empty(2 * len(frame.objects) + 1, np.int64)
+        kernels.group_hits(idx, hits.geom, len(frame.objects), two_side, np.ascontiguousarray(directions),
+                           hits.ng, order, starts)
+        for group in np.flatnonzero(starts[1:] > starts[:-1]):
+            oi, side = divmod(int(group), 2)
+            _shade_object(frame, frame.objects[oi], side, hits, directions, order[starts[group]:starts[group + 1]],
+                          out)
+        return
+    geom = hits.geom[idx]  # the numpy statement
     back_facing = vectors.dot(directions[idx], hits.ng[idx]) > 0 if two_side else None
     for oi in np.flatnonzero(np.bincount(geom, minlength=len(frame.objects))):
         obj = frame.objects[oi]
@@ -510,8 +525,8 @@ def _shade_object(frame, obj, side, hits, directions, sel, out):
             if need.size:
                 with frame.timer("shadow"):
                     vis = _shadow_visibility(frame, *source, frame.lights[li], rows[need])
-                visibility[k, need] = vis
-                frame.lit_hits[li] += int(np.count_nonzero(vis > 0))
+                kernels.put_rows(vis, need, visibility[k])  # visibility[k, need] = vis, without the GIL
+                frame.lit_hits[li] += int(np.count_nonzero(vis))
         else:
             frame.lit_hits[li] += int(np.count_nonzero(lit[k]))
     if frame.scene.render.kernels == "compiled":
@@ -660,12 +675,29 @@ def _render(scene, geometry, start, source, build_seconds, record_rays, keep_tra
         for rows in bands:
             run(rows, frame)
     else:  # bands in parallel; numpy and the kernels release the GIL, Embree runs per band
+        tasks = itertools.count()  # next() is atomic under the GIL
 
-        def work(rows):
-            numba.set_num_threads(1)  # thread-local: one kernel thread per band
-            return run(rows, frame.for_band())
+        def work():
+            """Bands pulled in turn, on one kernel thread (thread-local), into one band context;
+            the calling thread is a worker too (one submit per other worker, not one per band)."""
+            threads_before = numba.get_num_threads()
+            numba.set_num_threads(1)
+            ctx = frame.for_band()
+            try:
+                for k in tasks:
+                    if k >= len(bands):
+                        break
+                    run(bands[k], ctx)
+            finally:
+                numba.set_num_threads(threads_before)
+            return ctx
 
-        for ctx in _band_pool(workers).map(work, bands):
+        futures = [_band_pool(workers - 1).submit(work) for _ in range(workers - 1)]
+        try:
+            contexts = [work()]
+        finally:
+            contexts += [f.result() for f in futures]  # never return while a worker still writes
+        for ctx in contexts:
             frame.merge(ctx)
     frame.tracer.recording = None
     seconds = dict(frame.timer.seconds)  # stage sums over worker threads (thread-seconds)

@@ -245,3 +245,43 @@ def test_face_centroids_are_the_numpy_mean():
     one = np.array([[0.0, 0.0, 0.0], [3.0, 0.0, 0.0], [0.0, 6.0, 0.0]])
     kernels.face_centroids(one, np.array([[0, 1, 2]]), np.array([0]), got[:1])
     np.testing.assert_array_equal(got[0], [1.0, 2.0, 0.0])  # by hand
+
+
+def test_group_hits_splits_as_the_numpy_masks_do():
+    """``group_hits`` against ``_shade``'s numpy statement: per object (bincount order), per side
+    (``dot(d, ng) > 0`` is the back; exactly 0 is the front), each group in the rows' order."""
+    from raylab import vectors
+
+    rng = np.random.default_rng(6)
+    n, n_objects = 5000, 4
+    geom = rng.integers(0, n_objects, n).astype(np.int32)
+    geom[rng.random(n) < 0.2] = -1  # misses are not in idx
+    idx = np.flatnonzero(geom >= 0)
+    d = rng.normal(size=(n, 3))
+    ng = rng.normal(size=(n, 3))
+    ng[:50] = [0.0, 0.0, 1.0]
+    d[:50] = [1.0, 0.0, 0.0]  # grazing: the dot is exactly 0, the front side
+    for two_side in (False, True):
+        order = np.empty(idx.size, np.int64)
+        starts = np.empty(2 * n_objects + 1, np.int64)
+        kernels.group_hits(idx, geom, n_objects, two_side, d, ng, order, starts)
+        back = vectors.dot(d[idx], ng[idx]) > 0 if two_side else np.zeros(idx.size, bool)
+        for oi in range(n_objects):
+            for side in (0, 1):
+                want = idx[(geom[idx] == oi) & (back == bool(side))]
+                group = 2 * oi + side
+                np.testing.assert_array_equal(order[starts[group]:starts[group + 1]], want)
+        assert starts[-1] == idx.size
+        if two_side:
+            assert 0 < np.count_nonzero(back) < idx.size
+
+
+def test_put_rows_is_fancy_assignment():
+    rng = np.random.default_rng(7)
+    out = np.ones(100, np.float32)
+    rows = rng.permutation(100)[:40]
+    values = rng.random(40) < 0.5
+    want = out.copy()
+    want[rows] = values
+    kernels.put_rows(values, rows, out)
+    np.testing.assert_array_equal(out, want)

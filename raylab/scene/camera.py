@@ -9,10 +9,24 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
 __all__ = ["Camera", "camera_rays"]
+
+
+@lru_cache(maxsize=64)
+def _basis(position, look_at, up) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    eye = np.asarray(position, dtype=np.float64)
+    forward = np.asarray(look_at, dtype=np.float64) - eye
+    forward /= np.linalg.norm(forward)
+    right = np.cross(forward, np.asarray(up, dtype=np.float64))
+    right /= np.linalg.norm(right)
+    true_up = np.cross(right, forward)
+    for v in (right, true_up, forward):
+        v.flags.writeable = False  # shared by every caller through the cache
+    return right, true_up, forward
 
 
 @dataclass(frozen=True)
@@ -28,14 +42,9 @@ class Camera:
     spp: int = 1
 
     def basis(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """World-space unit ``(right, true_up, forward)`` vectors, float64."""
-        eye = np.asarray(self.position, dtype=np.float64)
-        forward = np.asarray(self.look_at, dtype=np.float64) - eye
-        forward /= np.linalg.norm(forward)
-        right = np.cross(forward, np.asarray(self.up, dtype=np.float64))
-        right /= np.linalg.norm(right)
-        true_up = np.cross(right, forward)
-        return right, true_up, forward
+        """World-space unit ``(right, true_up, forward)`` vectors, float64 (read-only: computed
+        once per position, target and up, as every band of a frame asks for them)."""
+        return _basis(tuple(self.position), tuple(self.look_at), tuple(self.up))
 
     def world_from_eye(self) -> np.ndarray:
         """4x4 matrix taking OpenGL eye space (camera at origin, looking down −z, y up) to world."""

@@ -546,6 +546,15 @@ def _lighting_kernel(p, rows, n, sign, wo, wo_step, wo_from_rays, prms, flags, s
                 lit_out[li, i] = d0 > zero or d1 > zero or d2 > zero
 
 
+@numba.njit(**_JIT)
+def _indices_within(rows, n):
+    """Every entry of ``rows`` in ``[0, n)`` (``rows.min()`` / ``max()`` hold the GIL)."""
+    for i in range(rows.shape[0]):
+        if rows[i] < 0 or rows[i] >= n:
+            return False
+    return True
+
+
 def lighting_compiled(
     points,
     normals,
@@ -619,7 +628,7 @@ def lighting_compiled(
     if p.ndim != 2 or p.shape[1] != 3:
         raise ValueError(f"points must have shape (n, 3), got {p.shape}")
     rows = np.arange(p.shape[0]) if rows is None else np.ascontiguousarray(rows, dtype=np.int64)
-    if rows.ndim != 1 or (rows.size and (rows.min() < 0 or rows.max() >= p.shape[0])):
+    if rows.ndim != 1 or not _indices_within(rows, p.shape[0]):
         raise ValueError(f"rows must be indices into the {p.shape[0]} points")
     n = np.ascontiguousarray(normals, dtype=np.float64)
     if n.shape != (rows.size, 3):
