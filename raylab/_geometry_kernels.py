@@ -243,12 +243,26 @@ def camera_directions(row_index, offsets, width, height, aspect_tan, tan_half, r
     with ``(ox, oy) = offsets[s, r mod R, c mod C]`` for offsets of shape (S, R, C, 2)."""
     if out.shape[3] != 3 or offsets.shape[3] != 2:
         raise ValueError("out must be (S, R, W, 3) and offsets (S, R', W', 2)")
-    samples, rows = out.shape[0], out.shape[1]
-    for r in numba.prange(rows):
-        row = row_index[r]
-        ro = r % offsets.shape[1]
-        for s in range(samples):
-            _camera_row(s, r, row, offsets, ro, width, height, aspect_tan, tan_half, right, up, forward, out)
+    for r in numba.prange(out.shape[1]):
+        _camera_samples(r, row_index, offsets, width, height, aspect_tan, tan_half, right, up, forward, out)
+
+
+@numba.njit(**_JIT)
+def camera_directions_serial(row_index, offsets, width, height, aspect_tan, tan_half, right, up, forward, out):
+    """``camera_directions`` on the calling thread (a band's rows: no parallel launch, which holds
+    the GIL while it starts)."""
+    if out.shape[3] != 3 or offsets.shape[3] != 2:
+        raise ValueError("out must be (S, R, W, 3) and offsets (S, R', W', 2)")
+    for r in range(out.shape[1]):
+        _camera_samples(r, row_index, offsets, width, height, aspect_tan, tan_half, right, up, forward, out)
+
+
+@numba.njit(inline="always", **_JIT)
+def _camera_samples(r, row_index, offsets, width, height, aspect_tan, tan_half, right, up, forward, out):
+    row = row_index[r]
+    ro = r % offsets.shape[1]
+    for s in range(out.shape[0]):
+        _camera_row(s, r, row, offsets, ro, width, height, aspect_tan, tan_half, right, up, forward, out)
 
 
 @numba.njit(parallel=True, **_JIT)

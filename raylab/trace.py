@@ -32,6 +32,7 @@ import threading
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 
+import numba
 import numpy as np
 
 from raylab.vectors import dot, max_abs
@@ -424,7 +425,8 @@ class Tracer:
             face=np.empty(n, np.int64),
             error=np.empty(n),
         )
-        (refine_parallel if n >= PARALLEL_REFINE_FROM else refine)(
+        parallel = n >= PARALLEL_REFINE_FROM and numba.get_num_threads() > 1  # (a band: its own thread)
+        (refine_parallel if parallel else refine)(
             t, hits.prim, hits.geom, u, v, self.face_offset, self.faces, self.vertices,
             self.face_normals, self.face_extent, OFFSET_GAMMA,
             hits.t, hits.position, hits.ng, hits.u, hits.v, hits.face, hits.error,

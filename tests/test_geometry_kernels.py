@@ -285,3 +285,18 @@ def test_put_rows_is_fancy_assignment():
     want[rows] = values
     kernels.put_rows(values, rows, out)
     np.testing.assert_array_equal(out, want)
+
+
+def test_serial_camera_directions_equal_the_parallel_ones():
+    """A band's camera rays (serial kernel) are the frame's (parallel kernel), bit for bit, with one
+    offset per row and with jittered per-pixel offsets."""
+    rng = np.random.default_rng(8)
+    right, up, forward = np.array([1.0, 0.0, 0.0]), np.array([0.0, 0.8, 0.6]), np.array([0.0, -0.6, 0.8])
+    rows = np.arange(10, 42, dtype=np.float64)
+    for offsets in (np.full((1, 1, 1, 2), 0.5), rng.random((4, 32, 50, 2))):
+        samples = offsets.shape[0]
+        a, b = np.empty((samples, 32, 50, 3)), np.empty((samples, 32, 50, 3))
+        kernels.camera_directions(rows, offsets, 50.0, 64.0, 0.7, 0.5, right, up, forward, a)
+        kernels.camera_directions_serial(rows, offsets, 50.0, 64.0, 0.7, 0.5, right, up, forward, b)
+        np.testing.assert_array_equal(a, b)
+        np.testing.assert_allclose(np.linalg.norm(b, axis=-1), 1.0, rtol=1e-15)

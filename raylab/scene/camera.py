@@ -106,10 +106,12 @@ def camera_rays(camera: Camera, rows: slice | None = None, *, seed: int = 0, com
         jitter = rng.random((k * k, row_index.size, camera.width, 2)) / k
         offsets = base + jitter
     if compiled:
-        from raylab._geometry_kernels import camera_directions
+        import numba
+
+        from raylab._geometry_kernels import camera_directions, camera_directions_serial
 
         out = np.empty((k * k, row_index.size, camera.width, 3))
-        camera_directions(row_index.astype(np.float64), np.ascontiguousarray(offsets, dtype=np.float64),
+        (camera_directions if numba.get_num_threads() > 1 else camera_directions_serial)(row_index.astype(np.float64), np.ascontiguousarray(offsets, dtype=np.float64),
                           float(camera.width), float(camera.height), aspect * tan_half, tan_half,
                           right, true_up, forward, out)
         return np.asarray(camera.position, dtype=np.float64), out
