@@ -12,8 +12,9 @@ shadows, Phong shading, OpenGL equation, 1 spp) at 512x512 and 1024x1024; (b)
 ``benchmarks/scenes/glass.toml`` (the same with a glass sphere, Snell, depth 8); (c)
 ``configs/teapot_gallery.toml``. Each frame: median of 5 renders after a warm-up. The rays of one
 frame are recorded as they are cast (``Tracer.recording``) and re-cast by the backend alone in the
-same process (median of 5), batches side by side on the tracer's threads as the frame's bands cast
-them (``Tracer.cast_only``): ``ratio = frame / rays``. The frame is warm: ``render`` keeps the
+same process, batches side by side on the tracer's threads as the frame's bands cast them
+(``Tracer.cast_only``), frames and re-casts timed alternately (medians of 5 each):
+``ratio = frame / rays``. The frame is warm: ``render`` keeps the
 Embree scene of the same objects between calls (``raylab.scene_geometry.GEOMETRY_CACHE_SIZE``),
 so the BVH build is paid by the first frame only; the first (cold) frame and the build seconds
 are reported beside it. The pixel sweep reuses the geometry too (only the camera changes). Peak
@@ -91,11 +92,11 @@ def measure(name, scene, repeats=5):
     start = time.perf_counter()
     first = render(scene)  # cold: builds the Embree scene (the kernels are compiled already)
     first_s = time.perf_counter() - start
-    frame_s = median(lambda: render(scene), repeats)  # warm: the geometry cache holds the scene
-    warm = render(scene)  # the stage seconds reported are a warm frame's
+    warm = render(scene)  # warm: the geometry cache holds the scene; the stage seconds are its
     batches = []
     result = render(scene, record_rays=batches, keep_tracer=True)
-    rays_s = median(lambda: result.tracer.cast_only(batches), repeats)
+    # frames and the backend's re-cast of their rays timed alternately: a noisy spell hits both
+    frame_s, rays_s = interleaved(lambda: render(scene), lambda: result.tracer.cast_only(batches), repeats)
     result.tracer.close()
     stats = result.stats
     total_rays = stats["rays_total"]

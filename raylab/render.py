@@ -653,7 +653,8 @@ def _render(scene, geometry, start, source, build_seconds, record_rays, keep_tra
         with ctx.timer("primary"):
             hits = ctx.tracer.intersect(eye, flat_dirs, kind="primary", tile_width=width, threads=ctx.ray_threads)
         if samples == 1 and frame.plan.transmission is None and _SHADE_INTO_IMAGE:  # shaded in place
-            _radiance(ctx, flat_dirs, hits, 0, out=image[rows].reshape(-1, 3))
+            pixels = image.reshape(-1, 3)  # a view: the image is C-contiguous, and so is a slice of its rows
+            _radiance(ctx, flat_dirs, hits, 0, out=pixels[rows.start * width:rows.stop * width])
         else:
             colour = _radiance(ctx, flat_dirs, hits, 0).reshape(samples, nrows, width, 3)
             image[rows] = colour[0] if samples == 1 else colour.mean(axis=0)

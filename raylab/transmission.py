@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from raylab import vectors
 from raylab.shading.transparency import fresnel, reflect, refract
 from raylab.trace import offset_origins
 
@@ -87,7 +88,7 @@ def transmitted(frame, hits, directions, idx, depth, channel=None, media=None):
     ng = hits.ng[idx]
     error = hits.error[idx]
     d = directions[idx]
-    d = d / np.linalg.norm(d, axis=-1, keepdims=True)
+    d = d / vectors.norm(d)[:, None]
     if mode == "blend":
         return _continue(frame, p, ng, error, d, "transmission", depth, channel, None)
     if channel is None and _dispersive(frame, hits.geom[idx]):

@@ -29,6 +29,7 @@ import numpy as np
 import trimesh
 
 from raylab.scene.teapot import make_teapot
+from raylab.vectors import max_abs, norm
 
 __all__ = [
     "GeometryError",
@@ -162,10 +163,10 @@ def _normalize_rows(v: np.ndarray, fallback) -> np.ndarray:
     The rows are first divided by their largest absolute component, so that no finite input
     overflows or underflows (``|v|`` of 1e200 or 1e-200 still gives a unit vector).
     """
-    scale = np.max(np.abs(v), axis=-1, keepdims=True)
+    scale = max_abs(v)[..., None]  # (per column: numpy's length-3 reductions are slow)
     zero = scale == 0.0
     scaled = v / np.where(zero, 1.0, scale)
-    length = np.sqrt(np.sum(scaled * scaled, axis=-1, keepdims=True))
+    length = norm(scaled)[..., None]
     unit = scaled / np.where(zero, 1.0, length)
     return np.where(zero, np.asarray(fallback, dtype=np.float64), unit)
 
@@ -288,7 +289,7 @@ class Sphere:
     def signed_distance(self, points):
         """``|p| − r`` (negative inside), float64: the surface the ``exact`` mode refines onto."""
         p = np.asarray(points, dtype=np.float64)
-        return np.sqrt(np.sum(p * p, axis=-1)) - self.radius
+        return norm(p) - self.radius
 
 
 @dataclass(frozen=True)

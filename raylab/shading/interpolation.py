@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from raylab.vectors import norm
+from raylab.vectors import max_abs, norm
 
 __all__ = ["exact_surface_points", "phong_normals"]
 
@@ -73,9 +73,9 @@ def exact_surface_points(analytic, points, directions, *, iterations=6):
     if signed_distance is None or p0.shape[0] == 0:
         return p0.copy()
     d = np.asarray(directions, dtype=np.float64)
-    d = d / np.linalg.norm(d, axis=1, keepdims=True)
+    d = d / norm(d)[:, None]
     t = np.zeros(p0.shape[0])
-    scale = np.max(np.abs(p0), axis=1) + 1e-300
+    scale = max_abs(p0) + 1e-300
     for _ in range(iterations):
         p = p0 + t[:, None] * d
         f = signed_distance(p)

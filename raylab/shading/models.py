@@ -31,6 +31,8 @@ from collections.abc import Callable
 
 import numpy as np
 
+from raylab.vectors import dot, max_abs
+
 __all__ = [
     "ATTENUATION_METHODS",
     "SPECULAR_METHODS",
@@ -94,7 +96,7 @@ def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     a = _limit_direction(a)
     b = _limit_direction(b)
     with np.errstate(over="ignore", invalid="ignore"):
-        return np.sum(a * b, axis=-1)
+        return dot(a, b)
 
 
 def _normalize(v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -109,11 +111,11 @@ def _normalize(v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     unit : (..., 3) ndarray, same dtype as ``v``
     length : (...) ndarray
     """
-    m = np.max(np.abs(v), axis=-1, keepdims=True)
+    m = max_abs(v)[..., None]  # per column (numpy's length-3 reductions are slow), NaN propagating
     with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
         u = np.where(m > 0, v / np.where(m > 0, m, 1), 0).astype(v.dtype)
         u = np.where(np.isinf(m), np.where(np.isinf(v), np.sign(v), 0), u).astype(v.dtype)
-        r = np.sqrt(np.sum(u * u, axis=-1, keepdims=True, dtype=v.dtype))
+        r = np.sqrt(dot(u, u))[..., None]  # in u's dtype, the components added in order
         unit = np.where(r > 0, u / np.where(r > 0, r, 1), 0).astype(v.dtype)
         length = np.where(np.isinf(m), np.inf, m * r)[..., 0].astype(v.dtype)
     return unit, length

@@ -29,6 +29,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from raylab.vectors import dot
+
 __all__ = [
     "FRESNEL_METHODS",
     "blend",
@@ -62,7 +64,7 @@ def _check_eta(eta):
 
 
 def _dot(a, b):
-    return np.sum(a * b, axis=-1)
+    return dot(a, b)
 
 
 def blend(i_t, i_f, t):
