@@ -270,3 +270,29 @@ def test_masked_metrics_in_the_table_and_the_pareto_label(tmp_path):
     assert "<th class=\"\">rmse_masked</th>" in page and "<th class=\"\">rmse</th>" in page
     assert "flip_masked (pixels that see object0) against median render time" in page
     assert "the other metric columns are over the whole frame" in page
+
+
+def test_image_grid_shows_every_tile_pixel_for_pixel():
+    """Each variant's image and error map appear in the grid unresampled: enlarged by one whole
+    factor (nearest neighbour), so a tile's pixels are found as flat squares of their own values;
+    tiles of different sizes share the grid."""
+    import io as _io
+
+    from PIL import Image
+
+    rng = np.random.default_rng(11)
+    images = [rng.integers(0, 256, size=(30, 40, 3), dtype=np.uint8), rng.integers(0, 256, size=(20, 25, 3), dtype=np.uint8)]
+    errors = [rng.integers(0, 256, size=t.shape, dtype=np.uint8) for t in images]
+    png = figures.image_grid_png(["a", "b"], images, errors, captions=["one", "two"])
+    grid = np.asarray(Image.open(_io.BytesIO(png)).convert("RGB"))
+    scale = -(-figures._GRID_CELL_MIN_WIDTH // 40)  # the widest tile sets the factor
+    for tile in (*images, *errors):
+        big = np.repeat(np.repeat(tile, scale, axis=0), scale, axis=1)
+        h, w = big.shape[:2]
+        # find the tile's top-left corner by its first pixel row, then compare the whole tile
+        found = False
+        for y, x in zip(*np.nonzero(np.all(grid[:-h + 1, :-w + 1] == big[0, 0], axis=-1))):
+            if np.array_equal(grid[y:y + h, x:x + w], big):
+                found = True
+                break
+        assert found

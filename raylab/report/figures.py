@@ -9,6 +9,7 @@ from __future__ import annotations
 import io
 import math
 from collections.abc import Sequence
+from functools import lru_cache
 
 import numpy as np
 
@@ -179,6 +180,14 @@ def pareto_png(names: Sequence[str], times, errors, *, error_label: str,
     return _png_bytes(fig)
 
 
+#: Grid cells are at least this many pixels wide (small renders are enlarged by whole pixels).
+_GRID_CELL_MIN_WIDTH = 200
+#: Lines of title kept above each grid cell (more if a title wraps to more), and their height
+#: in pixels (7 pt at _DPI).
+_GRID_TITLE_LINES = 2
+_GRID_LINE_PX = 13
+
+
 def image_grid_png(names: Sequence[str], images: Sequence[np.ndarray], error_images: Sequence[np.ndarray],
                    *, captions: Sequence[str] | None = None, columns: int = 6) -> bytes:
     """Grid of variant images (one row) above their error maps (next row), wrapped by ``columns``.
@@ -188,7 +197,7 @@ def image_grid_png(names: Sequence[str], images: Sequence[np.ndarray], error_ima
     names : sequence of str
         Titles (plain text).
     images, error_images : sequences of (H, W, 3) uint8 arrays
-        Display-encoded images and colour-mapped error maps, one per name.
+        Display-encoded images and colour-mapped error maps, one per name (sizes may differ).
     captions : sequence of str, optional
         A line under each error map (e.g. the metric value and time).
     columns : int
@@ -198,27 +207,67 @@ def image_grid_png(names: Sequence[str], images: Sequence[np.ndarray], error_ima
     -------
     bytes
         PNG contents.
+
+    Notes
+    -----
+    The tiles are pasted into one mosaic, each enlarged by the same whole factor (nearest
+    neighbour, so every rendered pixel stays one flat square of its own value) until the widest
+    is at least ``_GRID_CELL_MIN_WIDTH`` pixels, with each title drawn above its tile (Pillow, in
+    matplotlib's DejaVu Sans): a matplotlib figure of subplots took about 1 s for 28 variants.
     """
     n = len(names)
     if not (len(images) == len(error_images) == n) or n == 0:
         raise ValueError("names, images and error_images must have the same non-zero length")
+    tiles = [_rgb8(t) for t in (*images, *error_images)]
     cols = max(1, min(columns, n))
     blocks = math.ceil(n / cols)
-    fig = _figure(2.2 * cols, 4.7 * blocks)
+    scale = max(1, math.ceil(_GRID_CELL_MIN_WIDTH / max(t.shape[1] for t in tiles)))
+    cell_w = scale * max(t.shape[1] for t in tiles)
+    cell_h = scale * max(t.shape[0] for t in tiles)
+    titles = [_wrap(t) for t in names]
+    notes = [_wrap(t) if t else "" for t in (captions if captions is not None else [""] * n)]
+    lines = max(t.count("\n") + 1 for t in (*titles, *notes))
+    gap = 12
+    band = max(_GRID_TITLE_LINES, lines) * _GRID_LINE_PX + 6  # title space above each tile
+    width = cols * (cell_w + gap) + gap
+    height = 2 * blocks * (band + cell_h) + gap
+    canvas = np.full((height, width, 3), 255, np.uint8)
+    texts = []
     for i in range(n):
         block, col = divmod(i, cols)
-        top = fig.add_subplot(2 * blocks, cols, 2 * block * cols + col + 1)
-        bottom = fig.add_subplot(2 * blocks, cols, (2 * block + 1) * cols + col + 1)
-        top.imshow(images[i], interpolation="nearest")
-        bottom.imshow(error_images[i], interpolation="nearest")
-        top.set_title(_wrap(names[i]), fontsize=7, parse_math=False)
-        if captions is not None:
-            bottom.set_title(_wrap(captions[i]), fontsize=6, parse_math=False)
-        for ax in (top, bottom):
-            ax.set_xticks([])
-            ax.set_yticks([])
-    fig.tight_layout()
-    return _png_bytes(fig)
+        x0 = gap + col * (cell_w + gap)
+        for row, (tile, label, size) in enumerate(((tiles[i], titles[i], 7), (tiles[n + i], notes[i], 6))):
+            y0 = (2 * block + row) * (band + cell_h) + band
+            big = np.repeat(np.repeat(tile, scale, axis=0), scale, axis=1)
+            canvas[y0:y0 + big.shape[0], x0:x0 + big.shape[1]] = big
+            if label:
+                texts.append((x0 + big.shape[1] / 2, y0 - band + 4, label, size))
+    from PIL import Image, ImageDraw
+
+    picture = Image.fromarray(canvas)
+    draw = ImageDraw.Draw(picture)
+    for x, y, text, size in texts:
+        draw.multiline_text((x, y), text, fill=(0, 0, 0), font=_font(size), anchor="ma", align="center",
+                            spacing=1)
+    buffer = io.BytesIO()
+    picture.save(buffer, format="PNG")
+    return buffer.getvalue()
+
+
+@lru_cache(maxsize=8)
+def _font(points: float):
+    """matplotlib's DejaVu Sans at ``points`` for _DPI, as a PIL font."""
+    from matplotlib import font_manager
+    from PIL import ImageFont
+
+    return ImageFont.truetype(font_manager.findfont("DejaVu Sans"), size=max(1, round(points * _DPI / 72)))
+
+
+def _rgb8(tile) -> np.ndarray:
+    a = np.asarray(tile)
+    if a.dtype != np.uint8 or a.ndim != 3 or a.shape[2] != 3:
+        raise ValueError(f"grid tiles must be (H, W, 3) uint8, got {a.dtype} {a.shape}")
+    return a
 
 
 def table_png(columns: Sequence[str], rows: Sequence[Sequence[str]], *, title: str = "") -> bytes:
@@ -229,29 +278,47 @@ def table_png(columns: Sequence[str], rows: Sequence[Sequence[str]], *, title: s
     columns : sequence of str
         Header cells.
     rows : sequence of sequences of str
-        Body cells, already formatted.
+        Body cells, already formatted (drawn as given: no mathtext).
     title : str
         Figure title.
 
     Returns
     -------
     bytes
-        PNG contents.
+        PNG contents: a ruled table, cells left-aligned, columns as wide as their longest cell
+        (drawn with Pillow in matplotlib's DejaVu Sans; a matplotlib table took about 0.6 s).
     """
-    fig = _figure(max(6.0, 1.25 * len(columns)), 0.6 + 0.28 * (len(rows) + 1))
-    ax = fig.add_subplot(1, 1, 1)
-    ax.axis("off")
-    # matplotlib tables parse "$...$" as mathtext; escape dollars so names stay literal.
-    esc = [[str(c).replace("$", r"\$") for c in r] for r in rows]
-    table = ax.table(cellText=esc or [[""] * len(columns)],
-                     colLabels=[c.replace("$", r"\$") for c in columns], loc="center", cellLoc="left")
-    table.auto_set_font_size(False)
-    table.set_fontsize(7)
-    table.auto_set_column_width(list(range(len(columns))))
+    from PIL import Image, ImageDraw
+
+    font, title_font = _font(7), _font(9)
+    cells = [[str(c) for c in columns], *[[str(c) for c in r] for r in rows]]
+    n_cols = max(len(r) for r in cells)
+    cells = [r + [""] * (n_cols - len(r)) for r in cells]
+    pad, row_h, margin = 6, _GRID_LINE_PX + 8, 16
+    widths = [max(math.ceil(font.getlength(r[j])) for r in cells) + 2 * pad for j in range(n_cols)]
+    title_h = 2 * _GRID_LINE_PX if title else 0
+    table_w = sum(widths)
+    width = max(table_w, math.ceil(title_font.getlength(title))) + 2 * margin
+    height = title_h + row_h * len(cells) + 2 * margin
+    picture = Image.new("RGB", (width, height), (255, 255, 255))
+    draw = ImageDraw.Draw(picture)
     if title:
-        ax.set_title(title, fontsize=9, parse_math=False)
-    fig.tight_layout()
-    return _png_bytes(fig)
+        draw.text((width / 2, margin), title, fill=(0, 0, 0), font=title_font, anchor="ma")
+    x0, y0 = (width - table_w) // 2, margin + title_h
+    edges = np.concatenate([[0], np.cumsum(widths)]) + x0
+    for i, row in enumerate(cells):
+        y = y0 + i * row_h
+        if i == 0:
+            draw.rectangle((edges[0], y, edges[-1], y + row_h), fill=(235, 235, 235))
+        for j, text in enumerate(row):
+            draw.text((edges[j] + pad, y + row_h / 2), text, fill=(0, 0, 0), font=font, anchor="lm")
+    for i in range(len(cells) + 1):
+        draw.line((edges[0], y0 + i * row_h, edges[-1], y0 + i * row_h), fill=(0, 0, 0))
+    for x in edges:
+        draw.line((x, y0, x, y0 + len(cells) * row_h), fill=(0, 0, 0))
+    buffer = io.BytesIO()
+    picture.save(buffer, format="PNG")
+    return buffer.getvalue()
 
 
 def stage_times_png(names: Sequence[str], stages: Sequence[str], seconds, *, title: str = "") -> bytes:
