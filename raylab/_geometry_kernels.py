@@ -15,7 +15,8 @@ test reference:
 - ``barycentric_rows``: Gouraud's interpolation of per-vertex colours in ``raylab.render``;
 - ``face_centroids``: the points where flat shading lights its faces;
 - ``group_hits``: the renderer's split of hits by object and side (``raylab.render._shade``);
-  ``put_rows``: ``out[rows] = values``.
+  ``put_rows``: ``out[rows] = values``;
+- ``sphere_surface_points``: ``raylab.shading.interpolation.exact_surface_points`` on a sphere.
 
 Serial loops (but ``camera_directions`` and ``refine_parallel``): numba's parallel launch costs
 more than these passes (measured 8 ms per batch with a busy second core); the ray casting
@@ -327,6 +328,56 @@ def pack_rays(origins, origin_step, directions, tfar, tfar_given, null_origin, o
             _pack_ray(np.float32(origins[i, 0]), np.float32(origins[i, 1]), np.float32(origins[i, 2]),
                       np.float32(directions[i, 0]), np.float32(directions[i, 1]), np.float32(directions[i, 2]),
                       np.float32(tfar[i]) if tfar_given else inf, null_origin, i, o32, d32, t32)
+
+
+@numba.njit(inline="always", **_JIT)
+def _nanmax(a, b):
+    """``np.maximum(a, b)``: NaN if either is NaN."""
+    return a if (a > b or a != a) else b
+
+
+@numba.njit(inline="always", **_JIT)
+def _sphere_slope(px, py, pz, dx, dy, dz):
+    """``Sphere.normal(p) · d``: ``geometry._normalize_rows(p, (0, 1, 0))`` (scaled by the largest
+    component, the zero vector's fallback), then ``vectors.dot``, in their operation order."""
+    scale = _nanmax(_nanmax(abs(px), abs(py)), abs(pz))
+    zero = scale == 0.0
+    s = 1.0 if zero else scale
+    x, y, z = px / s, py / s, pz / s
+    length = math.sqrt(x * x + y * y + z * z)
+    ln = 1.0 if zero else length
+    ux, uy, uz = x / ln, y / ln, z / ln
+    if zero:
+        ux, uy, uz = 0.0, 1.0, 0.0
+    return ux * dx + uy * dy + uz * dz
+
+
+@numba.njit(**_JIT)
+def sphere_surface_points(p0, d, radius, iterations, out):
+    """``shading.interpolation.exact_surface_points`` for a ``Sphere`` of ``radius`` (object space):
+    Newton on ``f = |p| − r`` along each unit ray, the mesh point kept where it does not converge.
+    The numpy statement's operations in its order, row by row (bit for bit; tested)."""
+    _check3(p0)
+    _check3(d)
+    _check3(out)
+    for i in range(p0.shape[0]):
+        x0, y0, z0 = p0[i, 0], p0[i, 1], p0[i, 2]
+        dx, dy, dz = d[i, 0], d[i, 1], d[i, 2]
+        dl = math.sqrt(dx * dx + dy * dy + dz * dz)
+        dx, dy, dz = dx / dl, dy / dl, dz / dl
+        scale = _nanmax(_nanmax(abs(x0), abs(y0)), abs(z0)) + 1e-300
+        t = 0.0
+        for _ in range(iterations):
+            px, py, pz = x0 + t * dx, y0 + t * dy, z0 + t * dz
+            f = math.sqrt(px * px + py * py + pz * pz) - radius
+            slope = _sphere_slope(px, py, pz, dx, dy, dz)
+            t = t - (f / slope if abs(slope) > 1e-3 else 0.0)
+        px, py, pz = x0 + t * dx, y0 + t * dy, z0 + t * dz
+        f = abs(math.sqrt(px * px + py * py + pz * pz) - radius)
+        if f <= 1e-9 * scale and abs(t) <= 0.5 * scale:
+            out[i, 0], out[i, 1], out[i, 2] = px, py, pz
+        else:
+            out[i, 0], out[i, 1], out[i, 2] = x0, y0, z0
 
 
 @numba.njit(**_JIT)

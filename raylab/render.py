@@ -47,7 +47,8 @@ from raylab.scene_geometry import (  # SceneGeometry and clear_geometry_cache ar
     _unit,
     clear_geometry_cache,
 )
-from raylab.shading.interpolation import exact_surface_points
+from raylab.scene.geometry import Sphere
+from raylab.shading.interpolation import NEWTON_ITERATIONS, exact_surface_points
 from raylab.trace import OFFSET_GAMMA, error_bound, offset_origins
 
 __all__ = ["Render", "SceneGeometry", "clear_geometry_cache", "render", "resolve_lights"]
@@ -483,7 +484,13 @@ def _shade_object(frame, obj, side, hits, directions, sel, out):
     elif obj.shading == "exact":  # on the true primitive: the analytic point along the ray, its normal
         p_obj = _transform_points(obj.object_from_world, hits.position[sel])
         d_obj = directions[sel] @ obj.object_from_world[:3, :3].T
-        p_obj = exact_surface_points(obj.analytic, p_obj, d_obj)
+        if frame.scene.render.kernels == "compiled" and isinstance(obj.analytic, Sphere):
+            refined = np.empty_like(p_obj)
+            kernels.sphere_surface_points(p_obj, np.ascontiguousarray(d_obj), float(obj.analytic.radius),
+                                          NEWTON_ITERATIONS, refined)
+            p_obj = refined
+        else:
+            p_obj = exact_surface_points(obj.analytic, p_obj, d_obj)
         points = _transform_points(np.linalg.inv(obj.object_from_world), p_obj)
         normals = _unit(obj.analytic.normal(p_obj).astype(np.float64) @ obj.normal_matrix.T)
         # shadow rays leave the true surface too (the inscribed mesh would shadow its own facets)

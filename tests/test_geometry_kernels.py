@@ -300,3 +300,32 @@ def test_serial_camera_directions_equal_the_parallel_ones():
         kernels.camera_directions_serial(rows, offsets, 50.0, 64.0, 0.7, 0.5, right, up, forward, b)
         np.testing.assert_array_equal(a, b)
         np.testing.assert_allclose(np.linalg.norm(b, axis=-1), 1.0, rtol=1e-15)
+
+
+def test_sphere_surface_points_are_exact_surface_points_bit_for_bit():
+    """The compiled Newton refinement onto a sphere against the numpy statement, on mesh-like hits,
+    grazing rays (the slope test), the centre (the normal's fallback), far points (not converged:
+    the mesh point is kept), NaN and zero directions."""
+    from raylab.scene.geometry import Sphere
+    from raylab.shading.interpolation import NEWTON_ITERATIONS, exact_surface_points
+
+    rng = np.random.default_rng(9)
+    n = 4000
+    for radius in (1.0, 0.37, 250.0):
+        u = rng.normal(size=(n, 3))
+        u /= np.linalg.norm(u, axis=1, keepdims=True)
+        p = u * radius * rng.uniform(0.98, 1.0, size=(n, 1))  # inside by a chord error
+        d = rng.normal(size=(n, 3))
+        d[:100] = np.cross(u[:100], [0.0, 1.0, 0.0])  # tangent: |∇f·d| below 1e-3
+        p[100] = 0.0  # the centre: Sphere.normal's fallback
+        p[101] = u[101] * radius * 5.0  # far off: no convergence, the mesh point stays
+        p[102, 0] = np.nan
+        d[103] = 0.0
+        with np.errstate(all="ignore"):
+            want = exact_surface_points(Sphere(radius), p, d)
+            got = np.empty_like(p)
+            kernels.sphere_surface_points(p, d, radius, NEWTON_ITERATIONS, got)
+        np.testing.assert_array_equal(got, want)
+        moved = np.flatnonzero(np.any(got != p, axis=1) & np.all(np.isfinite(p), axis=1))
+        assert moved.size > n // 2  # the ordinary hits were refined onto the sphere
+        np.testing.assert_allclose(np.linalg.norm(got[moved], axis=1), radius, rtol=1e-9)  # its criterion

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from raylab.vectors import max_abs, norm
+from raylab.vectors import dot, max_abs, norm
 
 __all__ = ["exact_surface_points", "phong_normals"]
 
@@ -50,7 +50,11 @@ def phong_normals(vertex_normals, tri, u, v, fallback):
     return out
 
 
-def exact_surface_points(analytic, points, directions, *, iterations=6):
+#: Newton steps of ``exact_surface_points`` (the start is within the chord error: a few reach float64).
+NEWTON_ITERATIONS = 6
+
+
+def exact_surface_points(analytic, points, directions, *, iterations=NEWTON_ITERATIONS):
     """Move mesh hits along their rays onto the analytic primitive (object space).
 
     Parameters
@@ -79,7 +83,7 @@ def exact_surface_points(analytic, points, directions, *, iterations=6):
     for _ in range(iterations):
         p = p0 + t[:, None] * d
         f = signed_distance(p)
-        slope = np.einsum("ij,ij->i", analytic.normal(p).astype(np.float64), d)
+        slope = dot(analytic.normal(p).astype(np.float64), d)
         ok = np.abs(slope) > 1e-3
         step = np.where(ok, f / np.where(ok, slope, 1.0), 0.0)
         t = t - step
