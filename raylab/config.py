@@ -14,6 +14,7 @@ from __future__ import annotations
 import inspect
 import math
 import os
+import threading
 import tomllib
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -536,9 +537,41 @@ def _shape(t: _Table, base_dir: Path):
             kwargs[pname] = t.string(pname)
     t.done()
     try:
-        return builder(**kwargs), None
+        return _built_shape(kind, tuple(sorted(kwargs.items()))), None
     except geometry.GeometryError as exc:
         raise ConfigError(t.source, t.path, t.data, str(exc)) from None
+
+
+#: Procedural shapes of up to this many faces are kept (``_built_shape``); larger ones are built
+#: each time, so that a sweep of fine meshes does not hold them all.
+SHAPE_CACHE_MAX_FACES = 1 << 18
+_SHAPE_CACHE_SIZE = 32
+_shape_cache: dict = {}
+_shape_cache_lock = threading.Lock()
+
+
+def _built_shape(kind: str, params: tuple):
+    """``SHAPE_BUILDERS[kind](**params)``, the same object for the same parameters.
+
+    Shapes are immutable (frozen, read-only arrays), so scenes may share them: an experiment's
+    variants then build each mesh once (a sphere of 20k faces takes ~10 ms), and the renderer's
+    geometry cache, which knows shapes by identity, reuses one Embree scene across variants that
+    differ only in materials, lights or camera. The oldest of ``_SHAPE_CACHE_SIZE`` goes first.
+    """
+    from raylab.scene import geometry
+
+    key = (kind, params)
+    with _shape_cache_lock:
+        shape = _shape_cache.pop(key, None)
+    if shape is None:  # built outside the lock (a concurrent build of the same shape is harmless)
+        shape = geometry.SHAPE_BUILDERS[kind](**dict(params))
+        if shape.faces.shape[0] > SHAPE_CACHE_MAX_FACES:
+            return shape
+    with _shape_cache_lock:
+        _shape_cache[key] = shape  # most recent last
+        while len(_shape_cache) > _SHAPE_CACHE_SIZE:
+            del _shape_cache[next(iter(_shape_cache))]
+    return shape
 
 
 def _object(t: _Table, index: int, base_dir: Path) -> SceneObject:

@@ -114,3 +114,28 @@ def test_concurrent_renders_count_their_own_rays():
     for r in results:
         assert r.stats["rays"] == alone.stats["rays"]
         np.testing.assert_array_equal(r.image, alone.image)
+
+
+def test_scenes_built_apart_share_shapes_and_so_the_embree_scene():
+    """Two scenes read separately (an experiment's variants) get the same Shape object for the same
+    shape parameters, so the second render finds the first one's Embree scene; other parameters
+    give another shape."""
+    first, again = _scene(), _scene()
+    assert all(a.shape is b.shape for a, b in zip(first.objects, again.objects))
+    assert render(first).stats["geometry"]["source"] == "built"
+    assert render(again).stats["geometry"]["source"] == "cached"
+    finer = scene_from_dict({"objects": [{"name": "ball", "shape": {"type": "sphere", "subdivisions": 4}}]},
+                            source="t")
+    assert finer.objects[0].shape is not first.objects[0].shape
+    assert finer.objects[0].shape.faces.shape[0] == 4 * first.objects[0].shape.faces.shape[0]
+
+
+def test_large_shapes_are_built_each_time(monkeypatch):
+    from raylab import config
+
+    monkeypatch.setattr(config, "SHAPE_CACHE_MAX_FACES", 100)  # a subdivision-3 sphere has 1280
+    monkeypatch.setattr(config, "_shape_cache", {})
+    a, b = _scene(), _scene()
+    assert a.objects[0].shape is not b.objects[0].shape
+    np.testing.assert_array_equal(a.objects[0].shape.vertices, b.objects[0].shape.vertices)
+    assert a.objects[1].shape is b.objects[1].shape  # the 2-face plane is still shared
