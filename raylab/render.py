@@ -436,7 +436,8 @@ def _hit_transparency(frame, hits, directions, idx):
 # Shading hits
 # ---------------------------------------------------------------------------------------
 def _shade(frame, hits, directions, idx, out):
-    """Surface colour I_t (clamped lighting) of hits ``idx``, written to ``out[idx]`` (float64)."""
+    """Surface colour I_t (clamped lighting) of hits ``idx``, written to ``out[idx]`` (float64, or
+    the float32 image rows), object by object and side by side."""
     two_side = frame.scene.light_model.two_side
     if frame.scene.render.kernels == "compiled":  # one pass, without the GIL (a counting sort)
         order = np.empty(idx.size, np.int64)
