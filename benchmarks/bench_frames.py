@@ -137,12 +137,16 @@ def measure_scaling(base):
 
     big = replace(base, objects=(replace(base.objects[0], shape=make_sphere(radius=0.7, subdivisions=8)),)
                   + base.objects[1:])
-    t = {}
+    t, geometries = {}, {}
     for name, scene in (("20k triangles", base), ("1.3M triangles", big)):
         build = time.perf_counter()
-        geometry = SceneGeometry(scene)
+        geometries[name] = SceneGeometry(scene)
         t[f"{name} build"] = time.perf_counter() - build
-        t[f"{name} frame"] = median(lambda: render(scene, geometry=geometry), 3)
+    # the two frames timed alternately (a noisy spell hits both), as the other pairs
+    t["20k triangles frame"], t["1.3M triangles frame"] = interleaved(
+        lambda: render(base, geometry=geometries["20k triangles"]),
+        lambda: render(big, geometry=geometries["1.3M triangles"]), 5)
+    for geometry in geometries.values():
         geometry.close()
     out["triangles"] = {"seconds": t, "ratio": t["1.3M triangles frame"] / t["20k triangles frame"]}
     light = base.lights[0]
