@@ -75,6 +75,12 @@ MIN_BAND_RAYS = 16384
 #: interleaved). False sends them through the float64 buffer (tests compare the two).
 _SHADE_INTO_IMAGE = True
 
+#: With compiled kernels, the Phong hits of every object side of a band are lit in one call, and
+#: the flat and shadowed Gouraud ones looked up side by side; each batch casts its shadow rays
+#: together (``_shade_phong_groups``, ``_shade_cached_groups``). False shades them object by object
+#: (tests compare the two).
+_BATCH_GROUPS = True
+
 
 @dataclass
 class Render:
@@ -319,6 +325,16 @@ def _cached_lighting(frame, obj, side, kind, seen):
 
 
 def _cached_lighting_locked(frame, obj, side, kind, seen):
+    todo, points, normals = _cache_todo(frame, obj, side, kind, seen)
+    if todo.size:
+        b, d, _ = _lighting(frame, obj, side, points, normals, frame.viewer(points))
+        _cache_fill(obj, side, kind, todo, b, d)
+    return obj.cache[(kind, side)][1:]
+
+
+def _cache_todo(frame, obj, side, kind, seen):
+    """The vertices or faces of ``seen`` not lit yet this frame (sorted, each once, as np.unique
+    would give them, without a sort), with the points and signed normals to light them at."""
     key = (kind, side)
     count = obj.vertices.shape[0] if kind == "vertex" else obj.faces.shape[0]
     if key not in obj.cache:
@@ -327,27 +343,54 @@ def _cached_lighting_locked(frame, obj, side, kind, seen):
             np.zeros((count, 3)),
             np.zeros((len(frame.active), count, 3)),
         )
-    done, base, direct = obj.cache[key]
+    done = obj.cache[key][0]
     wanted = np.zeros(count, bool)
     wanted[seen.ravel()] = True
-    todo = np.flatnonzero(wanted & ~done)  # sorted, each once (as np.unique would give, without a sort)
-    if todo.size:
-        sign = -1.0 if (side == 1 and frame.scene.light_model.two_side) else 1.0
-        if kind == "vertex":
-            points = obj.vertices[todo]
-            normals = sign * obj.vertex_normals[todo]
-        elif frame.scene.render.kernels == "compiled":
-            points = np.empty((todo.size, 3))
-            kernels.face_centroids(obj.vertices, obj.faces, todo, points)
-            normals = sign * obj.face_normals[todo]
-        else:
-            points = obj.vertices[obj.faces[todo]].mean(axis=1)
-            normals = sign * obj.face_normals[todo]
-        b, d, _ = _lighting(frame, obj, side, points, normals, frame.viewer(points))
-        base[todo] = b
-        direct[:, todo] = d
-        done[todo] = True
-    return base, direct
+    todo = np.flatnonzero(wanted & ~done)
+    if not todo.size:
+        return todo, None, None
+    sign = -1.0 if (side == 1 and frame.scene.light_model.two_side) else 1.0
+    if kind == "vertex":
+        points = obj.vertices[todo]
+        normals = sign * obj.vertex_normals[todo]
+    elif frame.scene.render.kernels == "compiled":
+        points = np.empty((todo.size, 3))
+        kernels.face_centroids(obj.vertices, obj.faces, todo, points)
+        normals = sign * obj.face_normals[todo]
+    else:
+        points = obj.vertices[obj.faces[todo]].mean(axis=1)
+        normals = sign * obj.face_normals[todo]
+    return todo, points, normals
+
+
+def _cache_fill(obj, side, kind, todo, base, direct):
+    done, base_all, direct_all = obj.cache[(kind, side)]
+    base_all[todo] = base
+    direct_all[:, todo] = direct
+    done[todo] = True
+
+
+def _cached_lighting_many(frame, requests):
+    """``_cached_lighting`` of several ``(object, side, kind, seen)`` at once (compiled kernels):
+    what no request has lit yet, every object's points in one ``lighting_compiled_groups`` call,
+    bit for bit what the calls one by one give. Returns each request's ``(base, direct)``."""
+    from raylab.shading.kernels import LightingGroup, lighting_compiled_groups
+
+    with frame.cache_lock:
+        pending = [(obj, side, kind, *_cache_todo(frame, obj, side, kind, seen)) for obj, side, kind, seen in requests]
+        pending = [p for p in pending if p[3].size]
+        if pending:
+            points = np.concatenate([p[4] for p in pending])
+            runs = [LightingGroup(todo.size, obj.materials[side], tuple(_base_colour(frame, obj, side)), 1.0,
+                                  **obj.methods) for obj, side, kind, todo, _, _ in pending]
+            base, direct, _ = lighting_compiled_groups(
+                points, np.concatenate([p[5] for p in pending]), frame.viewer(points),
+                [frame.lights[li] for li in frame.active], runs, dtype=frame.dtype)
+            lo = 0
+            for obj, side, kind, todo, _, _ in pending:
+                _cache_fill(obj, side, kind, todo, base[lo:lo + todo.size], direct[:, lo:lo + todo.size])
+                lo += todo.size
+        return [obj.cache[(kind, side)][1:] for obj, side, kind, _ in requests]
 
 
 def _shadow_visibility(frame, points, ng, error, light, index):
@@ -444,10 +487,21 @@ def _shade(frame, hits, directions, idx, out):
         starts = np.empty(2 * len(frame.objects) + 1, np.int64)
         kernels.group_hits(idx, hits.geom, len(frame.objects), two_side, np.ascontiguousarray(directions),
                            hits.ng, order, starts)
+        phong, cached = [], []  # batched: Phong's terms come in the shading dtype, the caches' in float64
+        shadows = any(frame.plan.lights[li].shadows for li in frame.active)
         for group in np.flatnonzero(starts[1:] > starts[:-1]):
             oi, side = divmod(int(group), 2)
-            _shade_object(frame, frame.objects[oi], side, hits, directions, order[starts[group]:starts[group + 1]],
-                          out)
+            obj, rows = frame.objects[oi], order[starts[group]:starts[group + 1]]
+            if obj.shading == "phong" and _BATCH_GROUPS:
+                phong.append((obj, side, rows))
+            elif (obj.shading == "flat" or (obj.shading == "gouraud" and shadows)) and _BATCH_GROUPS:
+                cached.append((obj, side, rows))
+            else:
+                _shade_object(frame, obj, side, hits, directions, rows, out)
+        if phong:
+            _shade_phong_groups(frame, hits, directions, phong, out)
+        if cached:
+            _shade_cached_groups(frame, hits, cached, out)
         return
     geom = hits.geom[idx]  # the numpy statement
     back_facing = vectors.dot(directions[idx], hits.ng[idx]) > 0 if two_side else None
@@ -465,6 +519,24 @@ def _shade(frame, hits, directions, idx, out):
                 _shade_object(frame, obj, side, hits, directions, idx[sel], out)
 
 
+def _shade_phong_groups(frame, hits, directions, groups, out):
+    """Phong hits of several object sides (``groups``: (object, side, rows)) lit in one compiled
+    call, their shadow rays cast in one batch per light: what ``_shade_object`` gives group by
+    group, bit for bit, without its per-object calls (a frame of 59 objects made ~70 per band)."""
+    from raylab.shading.kernels import LightingGroup, lighting_compiled_groups
+
+    two_side = frame.scene.light_model.two_side
+    local_viewer = frame.scene.light_model.local_viewer
+    sel = groups[0][2] if len(groups) == 1 else np.concatenate([rows for _, _, rows in groups])
+    normals = frame.tracer.shading_normals(hits, sel)
+    runs = [LightingGroup(rows.size, obj.materials[side], tuple(_base_colour(frame, obj, side)),
+                          -1.0 if (side == 1 and two_side) else 1.0, **obj.methods) for obj, side, rows in groups]
+    base, direct, lit = lighting_compiled_groups(
+        hits.position, normals, directions if local_viewer else frame.backward,
+        [frame.lights[li] for li in frame.active], runs, dtype=frame.dtype, rows=sel, wo_from_rays=local_viewer)
+    _shadowed_colour(frame, base, direct, lit, (hits.position, hits.ng, hits.error), sel, sel, out)
+
+
 def _barycentric_weights(hits, sel):
     """(m, 3) weights ``(1 − u − v, u, v)`` of the hits ``sel`` for their face's three vertices."""
     return np.stack([1 - hits.u[sel] - hits.v[sel], hits.u[sel], hits.v[sel]], axis=1)
@@ -473,7 +545,7 @@ def _barycentric_weights(hits, sel):
 def _shade_object(frame, obj, side, hits, directions, sel, out):
     """Colour of the hits ``sel`` of one object side, written to ``out[sel]``."""
     sign = -1.0 if (side == 1 and frame.scene.light_model.two_side) else 1.0
-    shadows = [frame.plan.lights[li].shadows for li in frame.active]
+    shadows = [frame.plan.lights[li].shadows for li in frame.active]  # gouraud without any: GL's order
     local_viewer = frame.scene.light_model.local_viewer
     # shadow rays leave from ``source`` (points, geometric normals, error bounds) at rows ``rows``
     source, rows = (hits.position, hits.ng, hits.error), sel
@@ -500,13 +572,31 @@ def _shade_object(frame, obj, side, hits, directions, sel, out):
         base, direct, lit = _lighting(frame, obj, side, points, normals,
                                       directions[sel] if local_viewer else frame.backward,
                                       normal_sign=sign, wo_from_rays=local_viewer)
-    elif obj.shading == "gouraud":
+    elif obj.shading == "gouraud" and not any(shadows):  # GL: clamp at the vertices, then interpolate
         tri = obj.faces[hits.prim[sel]]
         base_v, direct_v = _cached_lighting(frame, obj, side, "vertex", tri)
-        if not any(shadows):  # GL: clamp at the vertices, then interpolate
-            colour_v = np.clip(base_v + direct_v.sum(axis=0), 0.0, 1.0)
-            out[sel] = np.einsum("nkc,nk->nc", colour_v[tri], _barycentric_weights(hits, sel))
-            return
+        colour_v = np.clip(base_v + direct_v.sum(axis=0), 0.0, 1.0)
+        out[sel] = np.einsum("nkc,nk->nc", colour_v[tri], _barycentric_weights(hits, sel))
+        return
+    else:  # flat, or gouraud with shadows
+        base, direct, lit = _cached_terms(frame, obj, side, hits, sel)
+    _shadowed_colour(frame, base, direct, lit, source, rows, sel, out)
+
+
+def _cache_request(obj, side, hits, sel):
+    """What flat or Gouraud shading of the hits ``sel`` needs lit: ``(object, side, kind, seen)``."""
+    if obj.shading == "gouraud":
+        return obj, side, "vertex", obj.faces[hits.prim[sel]]
+    return obj, side, "face", hits.prim[sel].astype(np.int64)
+
+
+def _cached_terms(frame, obj, side, hits, sel, cached=None):
+    """Flat or Gouraud ``(base, direct, lit)`` at the hits ``sel``: the per-face or per-vertex
+    lighting (``_cached_lighting``, or ``cached`` when given) looked up or interpolated with the
+    hits' barycentrics."""
+    if obj.shading == "gouraud":
+        tri = obj.faces[hits.prim[sel]]
+        base_v, direct_v = cached or _cached_lighting(frame, obj, side, "vertex", tri)
         if frame.scene.render.kernels == "compiled":  # the sums below, without the (m, 3, 3) temporaries
             base = np.empty((sel.size, 3))
             direct = np.empty((len(direct_v), sel.size, 3))
@@ -518,13 +608,31 @@ def _shade_object(frame, obj, side, hits, directions, sel, out):
             base = np.sum(base_v[tri] * w, axis=1)
             direct = np.stack([np.sum(dv[tri] * w, axis=1) for dv in direct_v]) if len(direct_v) else \
                 np.empty((0, sel.size, 3))
-        lit = vectors.any_positive(direct)
     else:  # flat
         local_face = hits.prim[sel].astype(np.int64)
-        base_f, direct_f = _cached_lighting(frame, obj, side, "face", local_face)
+        base_f, direct_f = cached or _cached_lighting(frame, obj, side, "face", local_face)
         base = base_f[local_face]
         direct = direct_f[:, local_face]
-        lit = vectors.any_positive(direct)
+    return base, direct, vectors.any_positive(direct)
+
+
+def _shade_cached_groups(frame, hits, groups, out):
+    """Flat and shadowed Gouraud hits of several object sides (``groups``: (object, side, rows)):
+    each side's cached terms, then one shadowed sum, with one batch of shadow rays per light."""
+    cached = _cached_lighting_many(frame, [_cache_request(obj, side, hits, rows) for obj, side, rows in groups])
+    terms = [_cached_terms(frame, obj, side, hits, rows, lit) for (obj, side, rows), lit in zip(groups, cached)]
+    sel = np.concatenate([rows for _, _, rows in groups])
+    base = np.concatenate([t[0] for t in terms])
+    direct = np.concatenate([t[1] for t in terms], axis=1)
+    lit = np.concatenate([t[2] for t in terms], axis=1)
+    _shadowed_colour(frame, base, direct, lit, (hits.position, hits.ng, hits.error), sel, sel, out)
+
+
+def _shadowed_colour(frame, base, direct, lit, source, rows, sel, out):
+    """``out[sel] = clip(base + Σ_l v_l · direct_l, 0, 1)``: each light's direct term times its
+    shadow visibility, from shadow rays cast at ``source`` (points, geometric normals, error
+    bounds) rows ``rows`` where the term can light (``lit``)."""
+    shadows = [frame.plan.lights[li].shadows for li in frame.active]
     visibility = np.ones(direct.shape[:2], dtype=direct.dtype)
     for k, li in enumerate(frame.active):
         if shadows[k]:

@@ -110,3 +110,48 @@ def test_shading_into_the_image_equals_the_float64_buffer(monkeypatch, shading, 
     np.testing.assert_array_equal(direct.depth, buffered.depth)
     np.testing.assert_array_equal(direct.object_id, buffered.object_id)
     assert np.all(direct.image[direct.object_id < 0] == np.float32(BACKGROUND))
+
+
+@pytest.mark.parametrize("two_side", [False, True])
+@pytest.mark.parametrize("local_viewer", [False, True])
+@pytest.mark.parametrize("shadows", [True, False])
+def test_objects_shaded_together_equal_object_by_object(monkeypatch, two_side, local_viewer, shadows):
+    """The compiled renderer lights the Phong hits of all objects of a band in one call, looks up
+    the flat and Gouraud ones side by side, and casts each batch's shadow rays together; object by
+    object gives the same frame bit for bit, with materials, model methods and sides differing
+    between objects."""
+    import raylab.render as render_module
+
+    config = {
+        "background": [0.1, 0.1, 0.2],
+        "camera": {"position": [0.3, 1.2, 4.0], "look_at": [0.0, 0.2, 0.0], "width": 80, "height": 64},
+        "light_model": {"local_viewer": local_viewer, "two_side": two_side, "ambient": [0.1, 0.1, 0.1]},
+        "lights": [
+            {"name": "point", "position": [2.0, 3.0, 2.0, 1.0], "quadratic_attenuation": 0.05},
+            {"name": "spot", "position": [-2.0, 2.5, 1.0, 1.0], "spot_direction": [0.6, -0.7, -0.2],
+             "spot_cutoff_deg": 35.0, "spot_exponent": 8.0, "diffuse": [0.4, 0.5, 0.9]},
+            {"name": "sun", "position": [0.2, 1.0, 0.3, 0.0], "diffuse": [0.3, 0.3, 0.3]},
+        ],
+        "objects": [
+            {"name": "ball", "shape": {"type": "sphere", "radius": 0.5, "subdivisions": 3},
+             "translate": [-0.8, 0.5, 0.0], "material": "gold", "lighting": {"specular": "phong"}},
+            {"name": "ring", "shape": {"type": "torus", "major_radius": 0.45, "minor_radius": 0.15},
+             "translate": [0.7, 0.4, 0.2], "material": "ruby", "lighting": {"attenuation": "inverse-square"}},
+            {"name": "cube", "shape": {"type": "box", "size": [0.5, 0.5, 0.5]}, "translate": [0.0, 0.25, -0.9],
+             "material": "jade", "shading": "gouraud"},
+            {"name": "card", "shape": {"type": "plane", "size": [1.0, 1.0]}, "translate": [0.0, 1.3, 0.5],  # seen from behind
+             "rotate_deg": [-80.0, 0.0, 0.0], "material": "white_plastic", "lighting": {"spot": "cone"}},
+            {"name": "floor", "shape": {"type": "plane", "size": [8.0, 8.0]}, "material": "bronze"},
+            {"name": "gem", "shape": {"type": "sphere", "radius": 0.25, "subdivisions": 1},
+             "translate": [-0.2, 0.3, 0.8], "material": "emerald", "shading": "flat"},
+        ],
+        "render": {"shadows": shadows},
+    }
+    scene = scene_from_dict(config)
+    together = render(scene)
+    monkeypatch.setattr(render_module, "_BATCH_GROUPS", False)
+    apart = render(scene)
+    assert len(np.unique(together.object_id)) == 7  # every object and the background in view
+    np.testing.assert_array_equal(together.image, apart.image)
+    assert together.stats["rays"] == apart.stats["rays"]
+    assert together.stats["lights"] == apart.stats["lights"]

@@ -115,13 +115,19 @@ class Material:
             transparency and IOR have no GL counterpart here: the course blends
             transparency itself (GL's diffuse alpha would only feed blending).
         """
-        return GLMaterial(
-            ambient=(*self.ambient, 1.0),
-            diffuse=(*self.diffuse, 1.0),
-            specular=(*self.specular, 1.0),
-            emission=(*self.emission, 1.0),
-            shininess=self.shininess,
-        )
+        return _gl_material(self)
+
+
+@functools.lru_cache(maxsize=1024)
+def _gl_material(material: Material) -> GLMaterial:
+    """``Material.to_gl``, once per material (both are immutable; a frame asks per object side)."""
+    return GLMaterial(
+        ambient=(*material.ambient, 1.0),
+        diffuse=(*material.diffuse, 1.0),
+        specular=(*material.specular, 1.0),
+        emission=(*material.emission, 1.0),
+        shininess=material.shininess,
+    )
 
 
 def _preset_key(name: str) -> str:

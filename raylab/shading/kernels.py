@@ -42,6 +42,7 @@ from __future__ import annotations
 
 import math
 from functools import lru_cache
+from typing import NamedTuple
 
 import numba
 import numpy as np
@@ -58,7 +59,14 @@ from raylab.shading.models import (
 )
 from raylab.shading.opengl import GLLight, GLMaterial
 
-__all__ = ["light_terms_compiled", "lighting_compiled", "refract_compiled", "shadowed_sum_compiled"]
+__all__ = [
+    "LightingGroup",
+    "light_terms_compiled",
+    "lighting_compiled",
+    "lighting_compiled_groups",
+    "refract_compiled",
+    "shadowed_sum_compiled",
+]
 
 #: Integer codes of the model variants the kernel implements.
 _SPECULAR_CODES = {"blinn-phong": 0, "phong": 1}
@@ -496,54 +504,58 @@ def _viewer_from_rays(d, soa, k):
 
 
 @numba.njit(**_JIT)
-def _lighting_kernel(p, rows, n, sign, wo, wo_step, wo_from_rays, prms, flags, spec_code, att_code, spot_code,
-                     base, soa, rays, work, lit, terms, base_out, direct_out, lit_out):
-    """``lighting_compiled``'s loop, block by block: the points are gathered and rounded to the
-    working dtype (the dtype of ``soa``; storing rounds exactly as ``astype`` does), the viewer
-    directions computed (``rays``: float64 scratch) and limited, then every light's three passes
-    run on the block (see the module)."""
-    zero = prms[0, _ZERO]
-    one = prms[0, _ONE]
-    m = rows.shape[0]
-    for lo in range(0, m, _BLOCK):
-        hi = min(m, lo + _BLOCK)
-        k = hi - lo
-        for i in range(lo, hi):
-            j = rows[i]
-            s = i - lo
-            soa[0, s] = p[j, 0]
-            soa[1, s] = p[j, 1]
-            soa[2, s] = p[j, 2]
-            soa[3, s] = sign * n[i, 0]
-            soa[4, s] = sign * n[i, 1]
-            soa[5, s] = sign * n[i, 2]
-            q = j * wo_step
-            if wo_from_rays:
-                rays[0, s] = wo[q, 0]
-                rays[1, s] = wo[q, 1]
-                rays[2, s] = wo[q, 2]
-            else:
-                soa[6, s] = wo[q, 0]
-                soa[7, s] = wo[q, 1]
-                soa[8, s] = wo[q, 2]
-            base_out[i, 0] = base[0]
-            base_out[i, 1] = base[1]
-            base_out[i, 2] = base[2]
-        if wo_from_rays:
-            _viewer_from_rays(rays, soa, k)
-        _pass_limits(soa, k, zero, one)
-        for li in range(prms.shape[0]):
-            _light_block(soa, k, prms[li], flags[li], spec_code, att_code, spot_code, work, lit, terms)
-            for i in range(lo, hi):  # the lights added in order, in float64
+def _lighting_kernel(p, rows, n, signs, wo, wo_step, wo_from_rays, prms, flags, codes, bases, bounds, soa, rays, work,
+                     lit, terms, base_out, direct_out, lit_out):
+    """``lighting_compiled_groups``' loop, group by group (rows ``bounds[g]:bounds[g + 1]``, with
+    the group's light parameters ``prms[g]``, ``flags[g]``, model ``codes[g]``, base colour and
+    normal sign) and block by block: the points are gathered and rounded to the working dtype (the
+    dtype of ``soa``; storing rounds exactly as ``astype`` does), the viewer directions computed
+    (``rays``: float64 scratch) and limited, then every light's three passes run on the block
+    (see the module)."""
+    zero = prms[0, 0, _ZERO]
+    one = prms[0, 0, _ONE]
+    for g in range(bounds.shape[0] - 1):
+        sign = signs[g]
+        spec_code, att_code, spot_code = codes[g, 0], codes[g, 1], codes[g, 2]
+        for lo in range(bounds[g], bounds[g + 1], _BLOCK):
+            hi = min(bounds[g + 1], lo + _BLOCK)
+            k = hi - lo
+            for i in range(lo, hi):
+                j = rows[i]
                 s = i - lo
-                base_out[i, 0] += terms[0, s]
-                base_out[i, 1] += terms[1, s]
-                base_out[i, 2] += terms[2, s]
-                d0, d1, d2 = terms[3, s], terms[4, s], terms[5, s]
-                direct_out[li, i, 0] = d0
-                direct_out[li, i, 1] = d1
-                direct_out[li, i, 2] = d2
-                lit_out[li, i] = d0 > zero or d1 > zero or d2 > zero
+                soa[0, s] = p[j, 0]
+                soa[1, s] = p[j, 1]
+                soa[2, s] = p[j, 2]
+                soa[3, s] = sign * n[i, 0]
+                soa[4, s] = sign * n[i, 1]
+                soa[5, s] = sign * n[i, 2]
+                q = j * wo_step
+                if wo_from_rays:
+                    rays[0, s] = wo[q, 0]
+                    rays[1, s] = wo[q, 1]
+                    rays[2, s] = wo[q, 2]
+                else:
+                    soa[6, s] = wo[q, 0]
+                    soa[7, s] = wo[q, 1]
+                    soa[8, s] = wo[q, 2]
+                base_out[i, 0] = bases[g, 0]
+                base_out[i, 1] = bases[g, 1]
+                base_out[i, 2] = bases[g, 2]
+            if wo_from_rays:
+                _viewer_from_rays(rays, soa, k)
+            _pass_limits(soa, k, zero, one)
+            for li in range(prms.shape[1]):
+                _light_block(soa, k, prms[g, li], flags[g, li], spec_code, att_code, spot_code, work, lit, terms)
+                for i in range(lo, hi):  # the lights added in order, in float64
+                    s = i - lo
+                    base_out[i, 0] += terms[0, s]
+                    base_out[i, 1] += terms[1, s]
+                    base_out[i, 2] += terms[2, s]
+                    d0, d1, d2 = terms[3, s], terms[4, s], terms[5, s]
+                    direct_out[li, i, 0] = d0
+                    direct_out[li, i, 1] = d1
+                    direct_out[li, i, 2] = d2
+                    lit_out[li, i] = d0 > zero or d1 > zero or d2 > zero
 
 
 @numba.njit(**_JIT)
@@ -553,6 +565,19 @@ def _indices_within(rows, n):
         if rows[i] < 0 or rows[i] >= n:
             return False
     return True
+
+
+class LightingGroup(NamedTuple):
+    """One run of rows of :func:`lighting_compiled_groups`: ``count`` points lit with one
+    material, base colour, normal sign and set of model methods."""
+
+    count: int
+    material: GLMaterial
+    base: tuple
+    normal_sign: float = 1.0
+    specular_method: str = "blinn-phong"
+    attenuation_method: str = "opengl"
+    spot_method: str = "opengl"
 
 
 def lighting_compiled(
@@ -618,9 +643,22 @@ def lighting_compiled(
     ----------
     OpenGL 2.1 specification §2.14.1 (Lighting Operation).
     """
-    spec_code = _code(_SPECULAR_CODES, SPECULAR_METHODS, specular_method, "specular")
-    att_code = _code(_ATTENUATION_CODES, ATTENUATION_METHODS, attenuation_method, "attenuation")
-    spot_code = _code(_SPOT_CODES, SPOT_METHODS, spot_method, "spot")
+    m = (np.asarray(points).shape[0] if np.ndim(points) == 2 else 0) if rows is None else np.asarray(rows).size
+    group = LightingGroup(m, material, tuple(np.asarray(base, dtype=np.float64).reshape(3)), normal_sign,
+                          specular_method, attenuation_method, spot_method)
+    return lighting_compiled_groups(points, normals, wo, lights, [group], dtype=dtype, rows=rows,
+                                    wo_from_rays=wo_from_rays)
+
+
+def lighting_compiled_groups(points, normals, wo, lights, groups, *, dtype=np.float32, rows=None,
+                             wo_from_rays: bool = False):
+    """:func:`lighting_compiled` over consecutive runs of rows, each with its own material, base
+    colour, normal sign and model methods (``groups``: :class:`LightingGroup`, counts summing to
+    the rows), in one call: several objects' hits lit at once.
+
+    The other parameters and the results are :func:`lighting_compiled`'s. Each run's values are
+    bit for bit those of :func:`lighting_compiled` on that run alone (one kernel computes both).
+    """
     dtype = np.dtype(dtype)
     if dtype not in (np.float32, np.float64):
         raise ValueError(f"dtype must be float32 or float64, got {dtype}")
@@ -641,24 +679,34 @@ def lighting_compiled(
     else:
         raise ValueError(f"wo must have shape (3,) or {p.shape}, got {w.shape}")
     w = np.ascontiguousarray(w)
+    groups = [LightingGroup(*g) for g in groups]
+    counts = [int(g.count) for g in groups]
+    if any(c < 0 for c in counts) or sum(counts) != rows.size:
+        raise ValueError(f"group counts {counts} must be >= 0 and add up to the {rows.size} rows")
+    codes = np.array([[_code(_SPECULAR_CODES, SPECULAR_METHODS, g.specular_method, "specular"),
+                       _code(_ATTENUATION_CODES, ATTENUATION_METHODS, g.attenuation_method, "attenuation"),
+                       _code(_SPOT_CODES, SPOT_METHODS, g.spot_method, "spot")] for g in groups], dtype=np.int64)
     lights = tuple(lights)
     m = rows.size
     base_rgb = np.empty((m, 3))
     direct_rgb = np.empty((len(lights), m, 3), dtype=dtype)
     lit = np.empty((len(lights), m), dtype=bool)
+    bounds = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
+    bases = np.array([np.asarray(g.base, dtype=np.float64).reshape(3) for g in groups]).reshape(-1, 3)
     if not lights:
-        base_rgb[:] = np.asarray(base, dtype=np.float64)
+        for g in range(len(groups)):
+            base_rgb[bounds[g]:bounds[g + 1]] = bases[g]
         return base_rgb, direct_rgb, lit
     if m == 0:
         return base_rgb, direct_rgb, lit
-    table = [_parameters(light, material, dtype) for light in lights]
-    prms = np.stack([t[0] for t in table])
-    flags = np.array([t[1:] for t in table], dtype=np.int64)
+    tables = [[_parameters(light, g.material, dtype) for light in lights] for g in groups]
+    prms = np.array([[t[0] for t in table] for table in tables])
+    flags = np.array([[t[1:] for t in table] for table in tables], dtype=np.int64)
+    signs = np.array([float(g.normal_sign) for g in groups])
     block = min(_BLOCK, m)
-    _lighting_kernel(p, rows, n, float(normal_sign), w, step, bool(wo_from_rays), prms, flags, spec_code, att_code,
-                     spot_code, np.ascontiguousarray(base, dtype=np.float64), np.empty((9, block), dtype=dtype),
-                     np.empty((3, block)), np.empty((4, block), dtype=dtype), np.empty((2, block), dtype=bool),
-                     np.empty((6, block), dtype=dtype), base_rgb, direct_rgb, lit)
+    _lighting_kernel(p, rows, n, signs, w, step, bool(wo_from_rays), prms, flags, codes, bases, bounds,
+                     np.empty((9, block), dtype=dtype), np.empty((3, block)), np.empty((4, block), dtype=dtype),
+                     np.empty((2, block), dtype=bool), np.empty((6, block), dtype=dtype), base_rgb, direct_rgb, lit)
     return base_rgb, direct_rgb, lit
 
 

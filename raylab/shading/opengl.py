@@ -16,6 +16,7 @@ one frame in which the points, normals, ``wo`` and the light are all expressed.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import NamedTuple
@@ -37,10 +38,13 @@ __all__ = ["GLLight", "GLMaterial", "light_terms", "opengl_lighting"]
 
 
 def _floats(name: str, value, n: int) -> tuple[float, ...]:
-    values = tuple(float(v) for v in np.asarray(value, dtype=np.float64).reshape(-1))
+    if isinstance(value, (tuple, list)) and all(isinstance(v, (int, float)) for v in value):
+        values = tuple(float(v) for v in value)  # the common case, without numpy's ~10 us per call
+    else:
+        values = tuple(float(v) for v in np.asarray(value, dtype=np.float64).reshape(-1))
     if len(values) != n:
         raise ValueError(f"{name} must have {n} components, got {value!r}")
-    if not all(np.isfinite(values)):
+    if not all(math.isfinite(v) for v in values):
         raise ValueError(f"{name} must be finite, got {value!r}")
     return values
 
