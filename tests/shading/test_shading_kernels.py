@@ -275,6 +275,41 @@ def test_lighting_compiled_shared_wo_no_lights_and_misuse():
         lighting_compiled(p, n, eye, [light], mat, [0, 0, 0], dtype=np.float16)
 
 
+
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+def test_lighting_groups_are_each_run_lit_alone(dtype):
+    """lighting_compiled_groups over runs with their own material, base colour, normal sign and
+    methods (an empty run among them) gives, run by run, lighting_compiled's values on that run
+    alone, bit for bit; the run counts must add up to the rows."""
+    from raylab.shading.kernels import LightingGroup, lighting_compiled, lighting_compiled_groups
+
+    rng = np.random.default_rng(12)
+    p, n, wo = (a.astype(np.float64) for a in _inputs(np.float64, seed=8, count=700))
+    rows = rng.permutation(700)[:500]
+    lights = [light for k, light in enumerate(_lights()) if k % 2 == 0]
+    runs = [
+        LightingGroup(200, GLMaterial(diffuse=(0.8, 0.1, 0.1, 1.0), specular=(0.5, 0.5, 0.5, 1.0), shininess=40.0),
+                      (0.0, 0.05, 0.1)),
+        LightingGroup(0, GLMaterial(), (1.0, 1.0, 1.0)),
+        LightingGroup(150, GLMaterial(ambient=(0.3, 0.3, 0.0, 1.0), shininess=3.0), (0.2, 0.0, 0.0), -1.0,
+                      "phong", "clamped-polynomial", "cone"),
+        LightingGroup(150, GLMaterial(specular=(1.0, 1.0, 1.0, 1.0), shininess=128.0), (0.0, 0.0, 0.0), 1.0,
+                      "blinn-phong", "inverse-square"),
+    ]
+    base, direct, lit = lighting_compiled_groups(p, n[rows], wo, lights, runs, dtype=dtype, rows=rows)
+    lo = 0
+    for run in runs:
+        sl = slice(lo, lo + run.count)
+        want = lighting_compiled(p, n[rows][sl], wo, lights, run.material, run.base, dtype=dtype, rows=rows[sl],
+                                 normal_sign=run.normal_sign, specular_method=run.specular_method,
+                                 attenuation_method=run.attenuation_method, spot_method=run.spot_method)
+        for got, expected in zip((base[sl], direct[:, sl], lit[:, sl]), want):
+            np.testing.assert_array_equal(got, expected)
+        lo += run.count
+    assert not np.array_equal(direct[:, :150], direct[:, 350:])  # the runs really differ (150 rows each)
+    with pytest.raises(ValueError, match="add up"):
+        lighting_compiled_groups(p, n[rows], wo, lights, runs[:2], dtype=dtype, rows=rows)
+
 def test_shadowed_sum_by_hand():
     """clip(base + Σ v_l · direct_l, 0, 1) into out[rows]; v·direct rounded in float32 first."""
     from raylab.shading.kernels import shadowed_sum_compiled
