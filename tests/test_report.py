@@ -296,3 +296,13 @@ def test_image_grid_shows_every_tile_pixel_for_pixel():
                 found = True
                 break
         assert found
+
+
+def test_grid_titles_break_after_commas_and_fit_their_cell():
+    font = figures._font(7)
+    name = "spot_exponent=32,spot_cutoff_deg=180,spot=opengl"
+    lines = figures._fit(name, font, 256).split("\n")
+    assert lines == ["spot_exponent=32,spot_cutoff_deg=180,", "spot=opengl"]
+    assert figures._fit("flip = 0.0123, 0.002055 s", font, 256) == "flip = 0.0123, 0.002055 s"
+    long = figures._fit("x" * 120, font, 100).split("\n")  # no break point: cut inside the word
+    assert "".join(long) == "x" * 120 and all(font.getlength(line) <= 100 for line in long) and len(long) > 3

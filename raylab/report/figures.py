@@ -224,8 +224,8 @@ def image_grid_png(names: Sequence[str], images: Sequence[np.ndarray], error_ima
     scale = max(1, math.ceil(_GRID_CELL_MIN_WIDTH / max(t.shape[1] for t in tiles)))
     cell_w = scale * max(t.shape[1] for t in tiles)
     cell_h = scale * max(t.shape[0] for t in tiles)
-    titles = [_wrap(t) for t in names]
-    notes = [_wrap(t) if t else "" for t in (captions if captions is not None else [""] * n)]
+    titles = [_fit(t, _font(7), cell_w) for t in names]
+    notes = [_fit(t, _font(6), cell_w) if t else "" for t in (captions if captions is not None else [""] * n)]
     lines = max(t.count("\n") + 1 for t in (*titles, *notes))
     gap = 12
     band = max(_GRID_TITLE_LINES, lines) * _GRID_LINE_PX + 6  # title space above each tile
@@ -252,6 +252,29 @@ def image_grid_png(names: Sequence[str], images: Sequence[np.ndarray], error_ima
     buffer = io.BytesIO()
     picture.save(buffer, format="PNG")
     return buffer.getvalue()
+
+
+def _fit(text: str, font, width: float) -> str:
+    """``text`` broken into lines no wider than ``width`` pixels in ``font``: after spaces and
+    commas where it can (so ``a=1,b=2`` and numbers stay whole), inside a word only when the word
+    alone is wider."""
+    import re
+
+    lines, line = [], ""
+    for token in re.findall(r"[^ ,]*[ ,]?", text):
+        if not token:
+            continue
+        if line and font.getlength(line + token.rstrip()) > width:
+            lines.append(line.rstrip())
+            line = ""
+        while font.getlength(token.rstrip()) > width:  # a word wider than the cell: cut it
+            cut = max(1, next((k for k in range(len(token), 0, -1) if font.getlength(token[:k]) <= width), 1))
+            lines.append(token[:cut])
+            token = token[cut:]
+        line += token
+    if line.strip() or not lines:
+        lines.append(line.rstrip())
+    return "\n".join(lines)
 
 
 @lru_cache(maxsize=8)
@@ -604,7 +627,3 @@ def spot_polar_png(exponents: Sequence[float], gamma, values, *, half_angles_deg
         text.set_parse_math(False)
     fig.tight_layout()
     return _png_bytes(fig)
-
-
-def _wrap(text: str, width: int = 28) -> str:
-    return "\n".join(text[i:i + width] for i in range(0, len(text), width)) or " "
