@@ -8,7 +8,6 @@ test reference:
 - ``phong_normals``: ``raylab.shading.interpolation.phong_normals``;
 - ``shadow_rays``: the origins, directions and ``tfar`` of shadow rays toward a positional
   light, as ``raylab.render._shadow_visibility`` builds them with ``trace.offset_origins``;
-  ``shadow_rays_packed`` writes them as ``pack_rays`` would pack them;
 - ``camera_directions``: ``raylab.scene.camera.camera_rays``' directions;
 - ``pack_rays``: the float32 rays handed to Embree, degenerate rays made null;
 - ``media_after_interface``: ``raylab.transmission``'s medium stacks at an interface;
@@ -40,6 +39,8 @@ import math
 
 import numba
 import numpy as np
+
+from raylab.shading.kernels import _maximum  # np.maximum: NaN propagates
 
 
 _JIT = dict(cache=True, nogil=True, fastmath=False, error_model="numpy")
@@ -126,42 +127,12 @@ def phong_normals(vertex_normals, faces, face, u, v, rows, face_normals, out):
             out[i, 2] = face_normals[f, 2]
 
 
-@numba.njit(inline="always", **_JIT)
-def _shadow_ray(points, ng, error, j, lx, ly, lz, light_short, gamma):
-    """The shadow ray from point ``j`` toward the light ``(lx, ly, lz)``, float64:
-    ``(ox, oy, oz, dx, dy, dz, tfar)`` (see ``shadow_rays``)."""
-    px = points[j, 0]
-    py = points[j, 1]
-    pz = points[j, 2]
-    nx = ng[j, 0]
-    ny = ng[j, 1]
-    nz = ng[j, 2]
-    s = (lx - px) * nx + (ly - py) * ny + (lz - pz) * nz
-    push = (1.0 if s >= 0.0 else -1.0) * error[j]
-    ox = px + push * nx
-    oy = py + push * ny
-    oz = pz + push * nz
-    dx = lx - ox
-    dy = ly - oy
-    dz = lz - oz
-    ax = abs(ox)
-    ay = abs(oy)
-    az = abs(oz)
-    mag = ax if ax > 0.0 else 0.0  # a NaN component is skipped
-    mag = ay if ay > mag else mag
-    mag = az if az > mag else mag
-    distance = math.sqrt(dx * dx + dy * dy + dz * dz)
-    short = gamma * (light_short + mag)
-    return ox, oy, oz, dx, dy, dz, (1.0 - short / distance if distance > short else 0.0)
-
-
 @numba.njit(**_JIT)
 def shadow_rays(points, ng, error, index, light, light_short, gamma, origins, directions, tfar):
     """Shadow rays toward a positional light from the points ``index`` (float32 out, for Embree).
 
     origin = p + sign(ng·(L − p)) · error · ng (sign +1 where ng·(L − p) >= 0); direction = L − origin;
     tfar = 1 − short / |direction| with short = γ (‖L‖∞ + ‖origin‖∞), 0 when |direction| <= short.
-    ``origins`` (float64 here) and ``directions`` and ``tfar`` take any float dtype.
     """
     _check3(points)
     _check3(ng)
@@ -171,32 +142,36 @@ def shadow_rays(points, ng, error, index, light, light_short, gamma, origins, di
     ly = light[1]
     lz = light[2]
     for i in range(index.shape[0]):
-        ox, oy, oz, dx, dy, dz, tf = _shadow_ray(points, ng, error, index[i], lx, ly, lz, light_short, gamma)
+        j = index[i]
+        px = points[j, 0]
+        py = points[j, 1]
+        pz = points[j, 2]
+        nx = ng[j, 0]
+        ny = ng[j, 1]
+        nz = ng[j, 2]
+        s = (lx - px) * nx + (ly - py) * ny + (lz - pz) * nz
+        push = (1.0 if s >= 0.0 else -1.0) * error[j]
+        ox = px + push * nx
+        oy = py + push * ny
+        oz = pz + push * nz
+        dx = lx - ox
+        dy = ly - oy
+        dz = lz - oz
         origins[i, 0] = ox
         origins[i, 1] = oy
         origins[i, 2] = oz
         directions[i, 0] = dx
         directions[i, 1] = dy
         directions[i, 2] = dz
-        tfar[i] = tf
-
-
-@numba.njit(**_JIT)
-def shadow_rays_packed(points, ng, error, index, light, light_short, gamma, null_origin, o32, d32, t32):
-    """``shadow_rays`` written straight into Embree's float32 rays: what ``pack_rays`` makes of
-    ``shadow_rays``' output (each value rounded to float32 once, the same null-ray rule), without
-    the float64 origins in between."""
-    _check3(points)
-    _check3(ng)
-    _check3(o32)
-    _check3(d32)
-    lx = light[0]
-    ly = light[1]
-    lz = light[2]
-    for i in range(index.shape[0]):
-        ox, oy, oz, dx, dy, dz, tf = _shadow_ray(points, ng, error, index[i], lx, ly, lz, light_short, gamma)
-        _pack_ray(np.float32(ox), np.float32(oy), np.float32(oz), np.float32(dx), np.float32(dy),
-                  np.float32(dz), np.float32(tf), null_origin, i, o32, d32, t32)
+        ax = abs(ox)
+        ay = abs(oy)
+        az = abs(oz)
+        mag = ax if ax > 0.0 else 0.0  # a NaN component is skipped
+        mag = ay if ay > mag else mag
+        mag = az if az > mag else mag
+        distance = math.sqrt(dx * dx + dy * dy + dz * dz)
+        short = gamma * (light_short + mag)
+        tfar[i] = 1.0 - short / distance if distance > short else 0.0
 
 
 @numba.njit(**_JIT)
@@ -331,16 +306,10 @@ def pack_rays(origins, origin_step, directions, tfar, tfar_given, null_origin, o
 
 
 @numba.njit(inline="always", **_JIT)
-def _nanmax(a, b):
-    """``np.maximum(a, b)``: NaN if either is NaN."""
-    return a if (a > b or a != a) else b
-
-
-@numba.njit(inline="always", **_JIT)
 def _sphere_slope(px, py, pz, dx, dy, dz):
     """``Sphere.normal(p) · d``: ``geometry._normalize_rows(p, (0, 1, 0))`` (scaled by the largest
     component, the zero vector's fallback), then ``vectors.dot``, in their operation order."""
-    scale = _nanmax(_nanmax(abs(px), abs(py)), abs(pz))
+    scale = _maximum(_maximum(abs(px), abs(py)), abs(pz))
     zero = scale == 0.0
     s = 1.0 if zero else scale
     x, y, z = px / s, py / s, pz / s
@@ -365,7 +334,7 @@ def sphere_surface_points(p0, d, radius, iterations, out):
         dx, dy, dz = d[i, 0], d[i, 1], d[i, 2]
         dl = math.sqrt(dx * dx + dy * dy + dz * dz)
         dx, dy, dz = dx / dl, dy / dl, dz / dl
-        scale = _nanmax(_nanmax(abs(x0), abs(y0)), abs(z0)) + 1e-300
+        scale = _maximum(_maximum(abs(x0), abs(y0)), abs(z0)) + 1e-300
         t = 0.0
         for _ in range(iterations):
             px, py, pz = x0 + t * dx, y0 + t * dy, z0 + t * dz

@@ -403,37 +403,27 @@ def _shadow_visibility(frame, points, ng, error, light, index):
     along ``ng``, on the light's side; the ray stops short of a positional light by the light
     position's own error bound.
     """
-    position = np.array(light.position[:3], dtype=np.float64)
+    position = np.asarray(light.position[:3], dtype=np.float64)
     if light.position[3] == 0.0:
         points, ng, error = points[index], ng[index], error[index]
         directions = np.broadcast_to(_unit(position), points.shape)
         origins = offset_origins(points, ng, directions, error)
         tfar = np.full(points.shape[0], np.inf)
-        occluded = frame.tracer.occluded(origins, directions, tfar=tfar, kind="shadow", threads=frame.ray_threads)
-    else:  # compiled: origins pushed past the error bound, stopping short of the light, packed for Embree
+    else:  # compiled: origins pushed past the error bound, stopping short of the light
         n = index.shape[0]
-        points, ng, error = np.ascontiguousarray(points), np.ascontiguousarray(ng), np.ascontiguousarray(error)
-        index = np.asarray(index, dtype=np.int64)
-        light_short = max(abs(float(x)) for x in light.position[:3])  # ‖L‖∞ (np.max: ~10 us under the GIL)
-        o32, d32, t32 = np.empty((n, 3), np.float32), np.empty((n, 3), np.float32), np.empty(n, np.float32)
-        kernels.shadow_rays_packed(points, ng, error, index, position, light_short, OFFSET_GAMMA,
-                                   frame.tracer.null_origin, o32, d32, t32)
-        occluded = frame.tracer.occluded_packed(o32, d32, t32, kind="shadow", threads=frame.ray_threads)
+        origins, directions, tfar = np.empty((n, 3)), np.empty((n, 3), np.float32), np.empty(n, np.float32)
+        kernels.shadow_rays(np.ascontiguousarray(points), np.ascontiguousarray(ng), np.ascontiguousarray(error),
+                            np.asarray(index, dtype=np.int64), position, max(abs(float(x)) for x in position),
+                            OFFSET_GAMMA, origins, directions, tfar)
+    occluded = frame.tracer.occluded(origins, directions, tfar=tfar, kind="shadow", threads=frame.ray_threads)
     if not frame.plan.transparent_objects:
         return ~occluded
     # only segments that meet something are walked surface by surface (an any-hit query first)
     vis = np.ones(occluded.shape[0])
     blocked = np.flatnonzero(occluded)
     if blocked.size:
-        if light.position[3] != 0.0:  # the float64 origins of the rays walked
-            m = blocked.size
-            origins, directions, tfar = np.empty((m, 3)), np.empty((m, 3), np.float32), np.empty(m, np.float32)
-            kernels.shadow_rays(points, ng, error, index[blocked], position, light_short, OFFSET_GAMMA,
-                                origins, directions, tfar)
-            vis[blocked] = _transmitted_visibility(frame, origins, directions, tfar)
-        else:
-            vis[blocked] = _transmitted_visibility(frame, origins[blocked], directions[blocked],
-                                                   np.asarray(tfar)[blocked])
+        vis[blocked] = _transmitted_visibility(frame, origins[blocked], directions[blocked],
+                                               np.asarray(tfar)[blocked])
     return vis
 
 

@@ -27,6 +27,7 @@ secondary ray starts at ``p + ε_p · ng`` on the side it leaves from; shadow ra
 
 from __future__ import annotations
 
+import itertools
 import os
 import threading
 from concurrent.futures import ThreadPoolExecutor
@@ -314,17 +315,7 @@ class Tracer:
 
     def occluded(self, origins, directions, *, tfar=None, kind: str = "shadow", threads: int | None = None) -> np.ndarray:
         """True where something lies on the segment ``origins + t · directions``, ``0 <= t <= tfar``."""
-        return self.occluded_packed(*self._as_rays(origins, directions, tfar), kind=kind, threads=threads)
-
-    @property
-    def null_origin(self) -> np.ndarray:
-        """(3,) float32: where a null ray starts (outside the scene's bounds; ``pack_rays``)."""
-        return self._null_origin
-
-    def occluded_packed(self, o32, d32, tf32, *, kind: str = "shadow", threads: int | None = None) -> np.ndarray:
-        """:meth:`occluded` of rays already packed as ``_as_rays`` packs them: float32, C-contiguous,
-        degenerate rays made null (``_geometry_kernels.pack_rays``' rule, e.g. by
-        ``shadow_rays_packed``). The packet backend still refuses unusable buffers."""
+        o32, d32, tf32 = self._as_rays(origins, directions, tfar)
         n = d32.shape[0]
         self._count(kind, n)
         if self.recording is not None:
@@ -358,7 +349,6 @@ class Tracer:
         the batches one after another, each split over two threads, took 1.3-1.4x longer on
         scene (a) at 1024²: that reference would flatter a frame's ratio.)
         """
-        import itertools
         import time
 
         todo = [b for b in batches if b[2].shape[0] and self.faces.shape[0]]

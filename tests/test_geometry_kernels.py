@@ -154,39 +154,6 @@ def test_shadow_rays_non_finite_inputs_follow_the_plain_loop():
 
 
 
-def test_packed_shadow_rays_are_the_packed_shadow_rays():
-    """``shadow_rays_packed`` = ``pack_rays`` applied to ``shadow_rays``' output, bit for bit, on
-    ordinary points, a point at the light (tfar 0: a null ray) and non-finite inputs (null rays)."""
-    rng = np.random.default_rng(4)
-    n = 500
-    p = rng.normal(size=(n, 3)) * 10 ** rng.uniform(-3, 4, size=(n, 1))
-    ng = rng.normal(size=(n, 3))
-    ng /= np.linalg.norm(ng, axis=1, keepdims=True)
-    err = error_bound(p, 0.1)
-    light = np.array([3.0, 40.0, -7.0])
-    p[0] = light
-    p[1] = np.nan
-    p[2, 0] = np.inf
-    ng[3] = np.nan
-    err[4] = np.inf
-    p[5] = 1e39  # finite in float64, not in float32
-    index = rng.permutation(n)[:400]
-    index[:6] = np.arange(6)
-    short0 = float(np.abs(light).max())
-    null = np.float32([7.0, 8.0, 9.0])
-    m = index.size
-    o, d, t = np.empty((m, 3)), np.empty((m, 3), np.float32), np.empty(m, np.float32)
-    with np.errstate(all="ignore"):
-        kernels.shadow_rays(p, ng, err, index, light, short0, OFFSET_GAMMA, o, d, t)
-    want = np.empty((m, 3), np.float32), np.empty((m, 3), np.float32), np.empty(m, np.float32)
-    kernels.pack_rays(o, 1, d.astype(np.float64), t.astype(np.float64), True, null, *want)
-    got = np.empty((m, 3), np.float32), np.empty((m, 3), np.float32), np.empty(m, np.float32)
-    kernels.shadow_rays_packed(p, ng, err, index, light, short0, OFFSET_GAMMA, null, *got)
-    for w, g in zip(want, got):
-        np.testing.assert_array_equal(g, w)
-    assert np.all(got[0][index < 6] == null) and np.all(got[2][index < 6] == 0)  # the degenerate ones: null rays
-    assert np.all(got[2][index >= 6] > 0)
-
 def test_media_after_interface_matches_the_numpy_stacks():
     """The compiled medium-stack update against transmission's numpy statement (_without, _top,
     _with), on random stacks with holes, repeats, full stacks and empty ones."""
