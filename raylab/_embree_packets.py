@@ -43,7 +43,11 @@ scattered batches (refraction, permuted rays) pass ``coherent=False``.  Packing 
 unpacking cost about 9 ms per million rays on one thread (about as much as the memory
 traffic of reading the rays and writing the hits here); the argument validation pass
 about 3 ms per million rays (memory-bound; splitting it over two threads measured 1-3%
-faster, within the noise, so it stays one pass).
+faster, within the noise, so it stays one pass). The tracer's own batches (``null_origin``
+given) skip that pass and the float32 conversion before it: each lane is rounded and, if
+degenerate, replaced by a null ray as it is packed (``_lane_ray``). That removed two passes
+over every batch, about 10% of a scene (a) frame at 1024² on one thread (py-spy: 7.4% in the
+conversion, 2.6% in the validation), 7% on two.
 
 Exact ties: coherent packets resolve a ray through an edge shared by two triangles (both
 pass Embree's robust test at the same ``t``) differently from embreex's one-ray traversal,
@@ -79,6 +83,8 @@ from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 from numba import njit
+
+from raylab._geometry_kernels import ray_or_null
 
 __all__ = ["library_path", "available", "PacketScene"]
 
@@ -327,6 +333,22 @@ _RAY_ERRORS = {
 }
 
 
+@njit(inline="always", nogil=True, cache=True)
+def _lane_ray(of, ostep, df, tfar, has_tfar, null_origin, sanitise, j):  # pragma: no cover - numba
+    """Ray ``j`` as float32 ``(ox, oy, oz, dx, dy, dz, tfar)``: origin ``j * ostep`` of ``of``
+    (``ostep`` 0: one origin shared by every ray), direction ``j`` of ``df``, ``tfar[j]`` (inf
+    without), each rounded to float32 as ``astype`` rounds. With ``sanitise``, a degenerate ray
+    becomes the null ray from ``null_origin`` (``_geometry_kernels.ray_or_null``, the rule of
+    ``pack_rays``), so the packets need no separate conversion or validation pass."""
+    k = 3 * j * ostep
+    ox, oy, oz = np.float32(of[k]), np.float32(of[k + 1]), np.float32(of[k + 2])
+    dx, dy, dz = np.float32(df[3 * j]), np.float32(df[3 * j + 1]), np.float32(df[3 * j + 2])
+    tj = np.float32(tfar[j]) if has_tfar else np.float32(np.inf)
+    if sanitise:
+        return ray_or_null(ox, oy, oz, dx, dy, dz, tj, null_origin)
+    return ox, oy, oz, dx, dy, dz, tj
+
+
 @njit(nogil=True, cache=True)
 def _init_scratch(words, query_flags):  # pragma: no cover - numba
     """Constant words of a packet, written once per kernel call.
@@ -361,32 +383,23 @@ def _edge_lanes(idx, iw, first, stride, x0, y0, n, width, height):  # pragma: no
 
 
 @njit(nogil=True, cache=True)
-def _pack_partial(fw, idx, of, df, tfar, has_tfar):  # pragma: no cover - numba
-    """org, dir, tfar of a partial packet; inactive lanes copy lane 0 (always active)."""
+def _pack_partial(fw, idx, of, ostep, df, tfar, has_tfar, null_origin, sanitise):  # pragma: no cover - numba
+    """org, dir, tfar of a partial packet (``_lane_ray``); inactive lanes copy lane 0 (always active)."""
     for lane in range(16):
         j = idx[lane] if idx[lane] >= 0 else idx[0]
         q = 16 + lane
-        fw[q] = of[3 * j]
-        fw[q + 16] = of[3 * j + 1]
-        fw[q + 32] = of[3 * j + 2]
-        fw[q + 64] = df[3 * j]
-        fw[q + 80] = df[3 * j + 1]
-        fw[q + 96] = df[3 * j + 2]
-        fw[q + 128] = tfar[j] if has_tfar else np.float32(np.inf)
+        fw[q], fw[q + 16], fw[q + 32], fw[q + 64], fw[q + 80], fw[q + 96], fw[q + 128] = _lane_ray(
+            of, ostep, df, tfar, has_tfar, null_origin, sanitise, j)
 
 
 @njit(nogil=True, cache=True)
-def _recast(fn1, scene, scratch, one_addr, i, of, df, tfar, has_tfar, t, prim, geom, u, v, ngf):  # pragma: no cover
+def _recast(fn1, scene, scratch, one_addr, i, of, ostep, df, tfar, has_tfar, null_origin, sanitise,
+            t, prim, geom, u, v, ngf):  # pragma: no cover
     """Cast ray i alone (rtcIntersect1 with NULL arguments, as embreex) and store its hit."""
     iw = scratch.view(np.int32)
     fw = scratch.view(np.float32)
-    fw[_ONE] = of[3 * i]
-    fw[_ONE + 1] = of[3 * i + 1]
-    fw[_ONE + 2] = of[3 * i + 2]
-    fw[_ONE + 4] = df[3 * i]
-    fw[_ONE + 5] = df[3 * i + 1]
-    fw[_ONE + 6] = df[3 * i + 2]
-    fw[_ONE + 8] = tfar[i] if has_tfar else np.float32(np.inf)
+    fw[_ONE], fw[_ONE + 1], fw[_ONE + 2], fw[_ONE + 4], fw[_ONE + 5], fw[_ONE + 6], fw[_ONE + 8] = _lane_ray(
+        of, ostep, df, tfar, has_tfar, null_origin, sanitise, i)
     iw[_ONE + 17] = -1  # primID
     iw[_ONE + 18] = -1  # geomID
     fn1(scene, one_addr, np.uint64(0))
@@ -406,7 +419,7 @@ def _recast(fn1, scene, scratch, one_addr, i, of, df, tfar, has_tfar, t, prim, g
 @njit(nogil=True, cache=True)
 def _intersect_kernel(
     fn, fn1, scene, query_flags, scratch, p_begin, p_end, width,
-    origins, directions, tfar, has_tfar, t, prim, geom, u, v, ng,
+    origins, ostep, directions, tfar, has_tfar, null_origin, sanitise, t, prim, geom, u, v, ng,
 ):  # pragma: no cover - numba
     """Cast packets [p_begin, p_end) with rtcIntersect16; -1 if scratch is misaligned,
     else the number of rays cast again alone.
@@ -428,7 +441,7 @@ def _intersect_kernel(
     rayhit_addr = base + np.uint64(64)
     args_addr = base + np.uint64(1600)
     one_addr = base + np.uint64(4 * _ONE)
-    n = origins.shape[0]
+    n = directions.shape[0]
     height = n // width if width > 0 else 0
     tiles_x = (width + 3) // 4
     of = origins.reshape(-1)
@@ -467,19 +480,14 @@ def _intersect_kernel(
                 for c in range(4):
                     q = 16 + 4 * r + c
                     j = row + c
-                    fw[q] = of[3 * j]
-                    fw[q + 16] = of[3 * j + 1]
-                    fw[q + 32] = of[3 * j + 2]
-                    fw[q + 64] = df[3 * j]
-                    fw[q + 80] = df[3 * j + 1]
-                    fw[q + 96] = df[3 * j + 2]
-                    fw[q + 128] = tfar[j] if has_tfar else inf
+                    fw[q], fw[q + 16], fw[q + 32], fw[q + 64], fw[q + 80], fw[q + 96], fw[q + 128] = _lane_ray(
+                        of, ostep, df, tfar, has_tfar, null_origin, sanitise, j)
                     iw[q + 17 * 16] = -1  # primID = RTC_INVALID_GEOMETRY_ID
                     iw[q + 18 * 16] = -1  # geomID: Embree writes hits only
         else:
             _edge_lanes(idx, iw, first, stride, x0, y0, n, width, height)
             restore = True
-            _pack_partial(fw, idx, of, df, tfar, has_tfar)
+            _pack_partial(fw, idx, of, ostep, df, tfar, has_tfar, null_origin, sanitise)
             for lane in range(16):
                 iw[16 + 17 * 16 + lane] = -1
                 iw[16 + 18 * 16 + lane] = -1
@@ -515,15 +523,15 @@ def _intersect_kernel(
                     hv = fw[q + 16 * 16]
                     if iw[q + 18 * 16] != -1 and (hu <= band or hv <= band or one - hu - hv <= band):
                         recast += 1
-                        _recast(fn1, scene, scratch, one_addr, first + r * stride + c,
-                                of, df, tfar, has_tfar, t, prim, geom, u, v, ngf)
+                        _recast(fn1, scene, scratch, one_addr, first + r * stride + c, of, ostep, df, tfar,
+                                has_tfar, null_origin, sanitise, t, prim, geom, u, v, ngf)
     return recast
 
 
 @njit(nogil=True, cache=True)
 def _occluded_kernel(
     fn, scene, query_flags, scratch, p_begin, p_end, width,
-    origins, directions, tfar, has_tfar, hit,
+    origins, ostep, directions, tfar, has_tfar, null_origin, sanitise, hit,
 ):  # pragma: no cover - numba
     """Cast packets [p_begin, p_end) (laid out as in _intersect_kernel) with rtcOccluded16.
 
@@ -541,7 +549,7 @@ def _occluded_kernel(
     valid_addr = base
     ray_addr = base + np.uint64(64)
     args_addr = base + np.uint64(1600)
-    n = origins.shape[0]
+    n = directions.shape[0]
     height = n // width if width > 0 else 0
     tiles_x = (width + 3) // 4
     of = origins.reshape(-1)
@@ -575,17 +583,12 @@ def _occluded_kernel(
                 for c in range(4):
                     q = 16 + 4 * r + c
                     j = row + c
-                    fw[q] = of[3 * j]
-                    fw[q + 16] = of[3 * j + 1]
-                    fw[q + 32] = of[3 * j + 2]
-                    fw[q + 64] = df[3 * j]
-                    fw[q + 80] = df[3 * j + 1]
-                    fw[q + 96] = df[3 * j + 2]
-                    fw[q + 128] = tfar[j] if has_tfar else inf
+                    fw[q], fw[q + 16], fw[q + 32], fw[q + 64], fw[q + 80], fw[q + 96], fw[q + 128] = _lane_ray(
+                        of, ostep, df, tfar, has_tfar, null_origin, sanitise, j)
         else:
             _edge_lanes(idx, iw, first, stride, x0, y0, n, width, height)
             restore = True
-            _pack_partial(fw, idx, of, df, tfar, has_tfar)
+            _pack_partial(fw, idx, of, ostep, df, tfar, has_tfar, null_origin, sanitise)
         fn(valid_addr, scene, ray_addr, args_addr)
         for r in range(4):
             row = first + r * stride
@@ -598,30 +601,40 @@ def _occluded_kernel(
 
 
 # --- argument checks ----------------------------------------------------------------------
-def _check_rays(origins, directions, tfar, tile_width, threads):
-    """Validate one batch; returns (origins, directions, tfar or dummy, has_tfar, width)."""
+def _check_rays(origins, directions, tfar, tile_width, threads, null_origin=None):
+    """Validate one batch; returns (origins, origin step, directions, tfar or dummy, has_tfar,
+    width, null origin, sanitise).
+
+    Without ``null_origin``: float32 (n, 3) origins and directions, float32 tfar, every value
+    checked (one pass) and refused with a ValueError. With ``null_origin`` (3,): the tracer's
+    rays, float32 or float64, origins (n, 3) or one shared (1, 3) row, tfar of either dtype; their
+    values are not checked but made safe lane by lane while packing (``_lane_ray``: a degenerate
+    ray is cast as the null ray from ``null_origin``), so Embree never sees a NaN either way.
+    """
+    floats = (np.float32,) if null_origin is None else (np.float32, np.float64)
     arrays = []
     for name, a in (("origins", origins), ("directions", directions)):
         if not isinstance(a, np.ndarray):
             raise TypeError(f"{name} must be a numpy array, got {type(a).__name__}")
-        if a.dtype != np.float32:
-            raise TypeError(f"{name} must be float32, got {a.dtype}")
+        if a.dtype not in floats:
+            raise TypeError(f"{name} must be {' or '.join(np.dtype(f).name for f in floats)}, got {a.dtype}")
         if a.ndim != 2 or a.shape[1] != 3:
             raise ValueError(f"{name} must have shape (n, 3), got {a.shape}")
         if not a.flags.c_contiguous:
             raise ValueError(f"{name} must be C-contiguous (use np.ascontiguousarray)")
         arrays.append(a)
     origins, directions = arrays
-    n = origins.shape[0]
-    if directions.shape[0] != n:
-        raise ValueError(f"origins has {n} rays but directions has {directions.shape[0]}")
+    n = directions.shape[0]
+    shared = null_origin is not None and origins.shape[0] == 1
+    if origins.shape[0] != n and not shared:
+        raise ValueError(f"origins has {origins.shape[0]} rays but directions has {n}")
     if tfar is None:
         tfar_arr, has_tfar = np.empty(1, dtype=np.float32), False
     else:
         if not isinstance(tfar, np.ndarray):
             raise TypeError(f"tfar must be a numpy array or None, got {type(tfar).__name__}")
-        if tfar.dtype != np.float32:
-            raise TypeError(f"tfar must be float32, got {tfar.dtype}")
+        if tfar.dtype not in floats:
+            raise TypeError(f"tfar must be {' or '.join(np.dtype(f).name for f in floats)}, got {tfar.dtype}")
         if tfar.shape != (n,):
             raise ValueError(f"tfar must have shape ({n},), got {tfar.shape}")
         tfar_arr, has_tfar = np.ascontiguousarray(tfar), True
@@ -635,10 +648,19 @@ def _check_rays(origins, directions, tfar, tile_width, threads):
             raise ValueError(f"tile_width={width} must be > 0 and divide the ray count {n}")
     if isinstance(threads, bool) or not isinstance(threads, (int, np.integer)) or threads < 1:
         raise ValueError(f"threads must be an int >= 1, got {threads!r}")
-    code = _validate_rays(origins, directions, tfar_arr, has_tfar)
-    if code:
-        raise ValueError(_RAY_ERRORS[code])
-    return origins, directions, tfar_arr, has_tfar, width
+    if null_origin is None:
+        code = _validate_rays(origins, directions, tfar_arr, has_tfar)
+        if code:
+            raise ValueError(_RAY_ERRORS[code])
+        return origins, 1, directions, tfar_arr, has_tfar, width, _NO_NULL_ORIGIN, False
+    null = np.asarray(null_origin)
+    if null.dtype != np.float32 or null.shape != (3,) or not np.isfinite(null).all():
+        raise ValueError(f"null_origin must be a finite float32 (3,) point, got {null_origin!r}")
+    return origins, 0 if shared else 1, directions, tfar_arr, has_tfar, width, null, True
+
+
+#: The null origin of strict batches (never used: their rays are checked instead).
+_NO_NULL_ORIGIN = np.zeros(3, dtype=np.float32)
 
 
 def _packet_count(n, width):
@@ -781,7 +803,8 @@ class PacketScene:
             raise RuntimeError("PacketScene is closed")
         return np.uint64(self._scene)
 
-    def intersect(self, origins, directions, tfar=None, *, tile_width=None, threads=1, coherent=True):
+    def intersect(self, origins, directions, tfar=None, *, tile_width=None, threads=1, coherent=True,
+                  null_origin=None):
         """Closest hit of each ray (``rtcIntersect16``).
 
         Parameters
@@ -801,6 +824,15 @@ class PacketScene:
         coherent : bool
             ``RTC_RAY_QUERY_FLAG_COHERENT`` (True, the fast choice for camera-like
             packets) or the incoherent flag.
+        null_origin : (3,) float32 or None
+            None: the arrays above, every value checked first (a ValueError names the
+            first kind of bad value). Given: the tracer's rays as it makes them, float32 or
+            float64 (rounded to float32 as ``astype`` rounds), origins ``(n, 3)`` or one
+            shared ``(1, 3)`` row; their values are not checked in a pass of their own:
+            each degenerate ray (non-finite or zero direction, non-finite origin, ``tfar <=
+            0`` or NaN) is packed as a null ray from this point (outside the scene), so it
+            reports a miss. What ``_geometry_kernels.pack_rays`` then a strict call would
+            give, without the conversion and validation passes over the batch.
 
         Returns
         -------
@@ -830,8 +862,9 @@ class PacketScene:
         Embree 4 API, ``rtcIntersect16``, ``RTCRayHit16``, ``RTCIntersectArguments``.
         """
         scene = self._handle()
-        o, d, tf, has_tfar, width = _check_rays(origins, directions, tfar, tile_width, threads)
-        n = o.shape[0]
+        o, ostep, d, tf, has_tfar, width, null, sanitise = _check_rays(origins, directions, tfar, tile_width,
+                                                                     threads, null_origin)
+        n = d.shape[0]
         t = np.empty(n, dtype=np.float32)
         prim = np.empty(n, dtype=np.int32)
         geom = np.empty(n, dtype=np.int32)
@@ -842,16 +875,17 @@ class PacketScene:
         fns = (self._emb.intersect16, self._emb.intersect1)
         _run_chunks(
             _intersect_kernel, fns, scene, flags, _packet_count(n, width),
-            int(threads), width, (o, d, tf, has_tfar, t, prim, geom, u, v, ng),
+            int(threads), width, (o, ostep, d, tf, has_tfar, null, sanitise, t, prim, geom, u, v, ng),
         )
         return t, prim, geom, u, v, ng
 
-    def occluded(self, origins, directions, tfar=None, *, tile_width=None, threads=1, coherent=True):
+    def occluded(self, origins, directions, tfar=None, *, tile_width=None, threads=1, coherent=True,
+                 null_origin=None):
         """Whether anything lies on each ray segment ``(0, tfar)`` (``rtcOccluded16``).
 
         Parameters
         ----------
-        origins, directions, tfar, tile_width, threads
+        origins, directions, tfar, tile_width, threads, null_origin
             As in ``intersect``.
         coherent : bool
             ``RTC_RAY_QUERY_FLAG_COHERENT`` (True: fastest for shadow rays from hits kept
@@ -873,13 +907,14 @@ class PacketScene:
         Embree 4 API, ``rtcOccluded16``, ``RTCRay16``, ``RTCOccludedArguments``.
         """
         scene = self._handle()
-        o, d, tf, has_tfar, width = _check_rays(origins, directions, tfar, tile_width, threads)
-        n = o.shape[0]
+        o, ostep, d, tf, has_tfar, width, null, sanitise = _check_rays(origins, directions, tfar, tile_width,
+                                                                     threads, null_origin)
+        n = d.shape[0]
         hit = np.empty(n, dtype=np.bool_)
         flags = _RTC_RAY_QUERY_FLAG_COHERENT if coherent else _RTC_RAY_QUERY_FLAG_INCOHERENT
         _run_chunks(
             _occluded_kernel, (self._emb.occluded16,), scene, flags, _packet_count(n, width),
-            int(threads), width, (o, d, tf, has_tfar, hit),
+            int(threads), width, (o, ostep, d, tf, has_tfar, null, sanitise, hit),
         )
         return hit
 

@@ -263,17 +263,23 @@ def _finite3(x, y, z):
 
 
 @numba.njit(inline="always", **_JIT)
-def _pack_ray(ox, oy, oz, dx, dy, dz, tf, null_origin, i, o32, d32, t32):
-    """Store float32 ray ``i``, or the null ray where it is degenerate (see ``pack_rays``)."""
+def ray_or_null(ox, oy, oz, dx, dy, dz, tf, null_origin):
+    """The float32 ray ``(ox, oy, oz, dx, dy, dz, tf)``, or the null ray where it is degenerate
+    (non-finite or zero direction, non-finite origin, ``tf <= 0`` or NaN): from ``null_origin``
+    (outside the scene), direction +z, ``tfar = 0``, so it reaches nothing. The one statement of
+    the rule: ``pack_rays`` and the packet kernels (``_embree_packets._lane_ray``) both call it."""
     ok = _finite3(ox, oy, oz) & _finite3(dx, dy, dz) & ((dx != 0) | (dy != 0) | (dz != 0)) & (tf > 0)
     zero = np.float32(0)
-    o32[i, 0] = ox if ok else null_origin[0]
-    o32[i, 1] = oy if ok else null_origin[1]
-    o32[i, 2] = oz if ok else null_origin[2]
-    d32[i, 0] = dx if ok else zero
-    d32[i, 1] = dy if ok else zero
-    d32[i, 2] = dz if ok else np.float32(1)
-    t32[i] = tf if ok else zero
+    if ok:
+        return ox, oy, oz, dx, dy, dz, tf
+    return null_origin[0], null_origin[1], null_origin[2], zero, zero, np.float32(1), zero
+
+
+@numba.njit(inline="always", **_JIT)
+def _pack_ray(ox, oy, oz, dx, dy, dz, tf, null_origin, i, o32, d32, t32):
+    """Store float32 ray ``i``, or the null ray where it is degenerate (``ray_or_null``)."""
+    o32[i, 0], o32[i, 1], o32[i, 2], d32[i, 0], d32[i, 1], d32[i, 2], t32[i] = ray_or_null(
+        ox, oy, oz, dx, dy, dz, tf, null_origin)
 
 
 @numba.njit(**_JIT)

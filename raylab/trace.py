@@ -255,7 +255,9 @@ class Tracer:
         """float32 C-contiguous rays; degenerate rays (zero or non-finite direction, non-finite
         origin, ``tfar <= 0`` or NaN) become a null ray: ``tfar = 0`` from a point outside the
         scene's bounds, so they reach no surface (Embree never sees a NaN) and report a miss / no
-        occlusion. One compiled pass (``_geometry_kernels.pack_rays``)."""
+        occlusion. One compiled pass (``_geometry_kernels.pack_rays``): the embreex backend's
+        input, and the recorded batches'. The packet backend makes the same rays while packing
+        (``_tracer_rays``), without this pass."""
         from raylab._geometry_kernels import pack_rays
 
         directions = np.asarray(directions)
@@ -276,6 +278,33 @@ class Tracer:
         pack_rays(origins, 0 if shared else 1, np.ascontiguousarray(directions), tfar_in, given,
                   self._null_origin, o32, d32, t32)
         return o32, d32, t32
+
+    def _tracer_rays(self, origins, directions, tfar):
+        """The rays as the packet kernels read them, without a pass over them: directions
+        (n, 3) and origins (n, 3) or one shared (1, 3) row, float32 or float64 as given
+        (C-contiguous), tfar (n,) float32 or float64 or None. The packets round them to float32
+        and make degenerate rays null rays while packing, as ``_as_rays`` does in its pass."""
+        directions = np.asarray(directions).reshape(-1, 3)
+        if directions.dtype not in (np.float32, np.float64):
+            directions = directions.astype(np.float64)
+        n = directions.shape[0]
+        origins = np.asarray(origins)
+        if origins.dtype not in (np.float32, np.float64):
+            origins = origins.astype(np.float64)
+        origins = origins.reshape(1, 3) if (origins.ndim == 1 or origins.shape[0] == 1) else origins.reshape(-1, 3)
+        if origins.shape[0] not in (1, n):
+            raise ValueError(f"{origins.shape[0]} origins for {n} directions")
+        if tfar is not None:
+            tfar = np.asarray(tfar)
+            if tfar.dtype not in (np.float32, np.float64) or tfar.shape != (n,):
+                tfar = np.broadcast_to(np.asarray(tfar, dtype=np.float64), (n,))
+            tfar = np.ascontiguousarray(tfar)
+        return np.ascontiguousarray(origins), np.ascontiguousarray(directions), tfar
+
+    def _record(self, query, origins, directions, tfar, tile_width, kind) -> None:
+        """Keep the batch, as float32 rays (``_as_rays``), for ``cast_only``."""
+        o32, d32, tf32 = self._as_rays(origins, directions, tfar)
+        self.recording.append((query, o32, d32, tf32, tile_width, kind))
 
     def _count(self, kind: str, n: int) -> None:
         with self._lock:  # bands of one frame may cast from several threads
@@ -298,34 +327,41 @@ class Tracer:
         -------
         Hits
         """
-        o32, d32, tf32 = self._as_rays(origins, directions, tfar)
-        n = d32.shape[0]
-        self._count(kind, n)
         if self.recording is not None:
-            self.recording.append(("intersect", o32, d32, tf32.copy(), tile_width, kind))
+            self._record("intersect", origins, directions, tfar, tile_width, kind)
+        if self._packets is not None:  # converted and made safe while packing (no pass of its own)
+            o, d, tf = self._tracer_rays(origins, directions, tfar)
+        else:
+            o, d, tf = self._as_rays(origins, directions, tfar)
+        n = d.shape[0]
+        self._count(kind, n)
         if n == 0 or self.faces.shape[0] == 0:
             return self._empty_hits(n)
         if self._packets is not None:
             t, prim, geom, u, v, _ = self._packets.intersect(
-                o32, d32, tf32, tile_width=tile_width, threads=threads or self.threads, coherent=kind in COHERENT_KINDS
+                o, d, tf, tile_width=tile_width, threads=threads or self.threads, coherent=kind in COHERENT_KINDS,
+                null_origin=self._null_origin,
             )
         else:
-            t, prim, geom, u, v = self._run_embreex(o32, d32, tf32, occluded=False, threads=threads)
+            t, prim, geom, u, v = self._run_embreex(o, d, tf, occluded=False, threads=threads)
         return self._refine(t, prim, geom, u, v)
 
     def occluded(self, origins, directions, *, tfar=None, kind: str = "shadow", threads: int | None = None) -> np.ndarray:
         """True where something lies on the segment ``origins + t · directions``, ``0 <= t <= tfar``."""
-        o32, d32, tf32 = self._as_rays(origins, directions, tfar)
-        n = d32.shape[0]
-        self._count(kind, n)
         if self.recording is not None:
-            self.recording.append(("occluded", o32, d32, tf32.copy(), None, kind))
+            self._record("occluded", origins, directions, tfar, None, kind)
+        if self._packets is not None:  # converted and made safe while packing (no pass of its own)
+            o, d, tf = self._tracer_rays(origins, directions, tfar)
+        else:
+            o, d, tf = self._as_rays(origins, directions, tfar)
+        n = d.shape[0]
+        self._count(kind, n)
         if n == 0 or self.faces.shape[0] == 0:
             return np.zeros(n, dtype=bool)
         if self._packets is not None:
-            return self._packets.occluded(o32, d32, tf32, threads=threads or self.threads,
-                                          coherent=kind in COHERENT_KINDS)
-        return self._run_embreex(o32, d32, tf32, occluded=True, threads=threads)
+            return self._packets.occluded(o, d, tf, threads=threads or self.threads,
+                                          coherent=kind in COHERENT_KINDS, null_origin=self._null_origin)
+        return self._run_embreex(o, d, tf, occluded=True, threads=threads)
 
     def shading_normals(self, hits: Hits, index=None) -> np.ndarray:
         """Interpolated, renormalised vertex normals of ``hits`` (of rows ``index``), (m, 3) float64.
@@ -360,11 +396,13 @@ class Tracer:
             query, o32, d32, tf32, tile_width, kind = batch
             coherent = kind in COHERENT_KINDS
             if self._packets is not None:
+                # the frame's packing path, on rays already float32 and safe: no conversion, no check
                 if query == "intersect":
                     self._packets.intersect(o32, d32, tf32, tile_width=tile_width, threads=threads_per_batch,
-                                            coherent=coherent)
+                                            coherent=coherent, null_origin=self._null_origin)
                 else:
-                    self._packets.occluded(o32, d32, tf32, threads=threads_per_batch, coherent=coherent)
+                    self._packets.occluded(o32, d32, tf32, threads=threads_per_batch, coherent=coherent,
+                                           null_origin=self._null_origin)
             else:
                 self._run_embreex(o32, d32, tf32, occluded=query == "occluded", threads=threads_per_batch)
 

@@ -395,6 +395,139 @@ def test_misuse_raises_before_embree(guarded_scene, method, case, exc):
         getattr(guarded_scene, method)(o, d, tfar, **kw)
 
 
+# --- the tracer's rays: converted and made safe while packing --------------------------------
+_NULL = np.array([7.0, 7.0, 7.0], np.float32)  # outside the unit icosphere
+
+
+def _tracer_batch(rng, n, shared, dtype, tfar_dtype):
+    """Rays at the unit sphere as the tracer hands them over, with degenerate ones sprinkled in."""
+    o = np.zeros((1 if shared else n, 3))
+    o[:, 2] = 3.0
+    o = o + (0.0 if shared else rng.normal(0, 0.3, o.shape))
+    d = np.column_stack([rng.uniform(-0.4, 0.4, (n, 2)), -np.ones(n)])
+    tfar = None if tfar_dtype is None else rng.uniform(1.5, 6.0, n)
+    bad = rng.choice(n, 12, replace=False)
+    d[bad[0]] = 0.0
+    d[bad[1], 0] = np.nan
+    d[bad[2], 1] = np.inf
+    d[bad[3]] = [1e-46, 0.0, 0.0]  # rounds to float32 zero: degenerate after rounding
+    if not shared:
+        o[bad[4], 0] = np.nan
+        o[bad[5], 2] = -np.inf
+        o[bad[6], 1] = 1e39  # finite in float64, inf in float32
+    if tfar is not None:
+        tfar[bad[7]] = 0.0
+        tfar[bad[8]] = -1.0
+        tfar[bad[9]] = np.nan
+        tfar[bad[10]] = np.inf
+        tfar = tfar.astype(tfar_dtype)
+    return o, d.astype(dtype), tfar
+
+
+@pytest.mark.parametrize("shared", [False, True])
+@pytest.mark.parametrize("dtype, tfar_dtype", [(np.float64, np.float64), (np.float32, np.float32),
+                                               (np.float32, None), (np.float64, np.float32)])
+def test_tracer_rays_cast_as_pack_rays_then_a_checked_call(sphere, shared, dtype, tfar_dtype):
+    """``null_origin`` batches (float64 or float32, shared origin, degenerate rays) give exactly
+    what the two-pass path gives: ``pack_rays`` (rounding, null rays) then a checked float32 call.
+    20 x 20 image (edge tiles partially active) and flat packets of a count that is no multiple of 16."""
+    from raylab._geometry_kernels import pack_rays
+
+    rng = np.random.default_rng(7)
+    n = 400
+    o, d, tfar = _tracer_batch(rng, n, shared, dtype, tfar_dtype)
+    o32, d32, t32 = np.empty((n, 3), np.float32), np.empty((n, 3), np.float32), np.empty(n, np.float32)
+    tfar_in = np.zeros(1) if tfar is None else tfar.astype(np.float64)
+    pack_rays(o, 0 if shared else 1, d.astype(np.float64), tfar_in, tfar is not None, _NULL, o32, d32, t32)
+    assert np.isfinite(o32).all() and np.isfinite(d32).all()  # the checked call accepts them
+    with ep.PacketScene([sphere]) as scene:
+        for width, rows in ((20, slice(None)), (None, slice(0, 389))):
+            t_rows = None if tfar is None else tfar[rows]
+            o_rows = o if shared else o[rows]
+            ours = scene.intersect(o_rows, d[rows], t_rows, tile_width=width, null_origin=_NULL)
+            ref = scene.intersect(o32[rows].copy(), d32[rows].copy(), t32[rows].copy(), tile_width=width)
+            for a, b in zip(ours, ref):
+                np.testing.assert_array_equal(a, b)
+            np.testing.assert_array_equal(
+                scene.occluded(o_rows, d[rows], t_rows, tile_width=width, null_origin=_NULL),
+                scene.occluded(o32[rows].copy(), d32[rows].copy(), t32[rows].copy(), tile_width=width))
+        hits = scene.intersect(o, d, tfar, null_origin=_NULL)
+    degenerate = ~(np.isfinite(d.astype(np.float32)).all(axis=1) & (d.astype(np.float32) != 0).any(axis=1))
+    assert degenerate.sum() >= 3 and np.all(hits[1][degenerate] == -1)  # the null rays miss
+    assert (hits[1] >= 0).sum() > n // 2  # and most others hit the sphere
+
+
+@pytest.mark.parametrize("shared", [False, True])
+def test_each_lane_is_packed_as_pack_rays_writes_it(shared):
+    """What the kernels pack per lane (``_lane_ray``) is ``pack_rays``' ray, bit for bit: the
+    rounding and the null ray in place of each degenerate one (which Embree would otherwise see:
+    a NaN, an infinite or a zero-length ray misses either way, so hits alone cannot tell)."""
+    from raylab._geometry_kernels import pack_rays
+
+    rng = np.random.default_rng(11)
+    n = 64
+    o, d, tfar = _tracer_batch(rng, n, shared, np.float64, np.float64)
+    o32, d32, t32 = np.empty((n, 3), np.float32), np.empty((n, 3), np.float32), np.empty(n, np.float32)
+    pack_rays(o, 0 if shared else 1, d, tfar, True, _NULL, o32, d32, t32)
+    lanes = np.array([ep._lane_ray(o.reshape(-1), 0 if shared else 1, d.reshape(-1), tfar, True, _NULL, True, j)
+                      for j in range(n)], dtype=np.float32)
+    np.testing.assert_array_equal(lanes, np.column_stack([o32, d32, t32]))
+    with np.errstate(over="ignore"):  # 1e39 rounds to inf in float32, as meant
+        o_rows = np.broadcast_to(o, (n, 3)).astype(np.float32)
+    d_rows, t_rows = d.astype(np.float32), tfar.astype(np.float32)
+    degenerate = ~(np.isfinite(o_rows).all(axis=1) & np.isfinite(d_rows).all(axis=1) & (d_rows != 0).any(axis=1)
+                   & (t_rows > 0))
+    assert degenerate.sum() >= (6 if shared else 9)
+    np.testing.assert_array_equal(lanes[degenerate], np.tile([*_NULL, 0, 0, 1, 0], (degenerate.sum(), 1)))
+    np.testing.assert_array_equal(lanes[~degenerate], np.column_stack([o_rows, d_rows, t_rows])[~degenerate])
+
+
+@pytest.mark.parametrize("method", ["intersect", "occluded"])
+@pytest.mark.parametrize(
+    "case, exc",
+    [
+        ("int origins", TypeError),
+        ("float16 directions", TypeError),
+        ("shape (n, 4)", ValueError),
+        ("two origins for 32 rays", ValueError),
+        ("non-contiguous", ValueError),
+        ("tfar wrong length", ValueError),
+        ("tfar int", TypeError),
+        ("null origin nan", ValueError),
+        ("null origin float64", ValueError),
+        ("null origin shape", ValueError),
+    ],
+)
+def test_tracer_rays_misuse_raises_before_embree(guarded_scene, method, case, exc):
+    """Values are made safe while packing; malformed buffers are still refused before the kernels."""
+    o, d = _good(32)
+    o, d = o.astype(np.float64), d.astype(np.float64)
+    tfar = None
+    null = _NULL
+    if case == "int origins":
+        o = o.astype(np.int64)
+    elif case == "float16 directions":
+        d = d.astype(np.float16)
+    elif case == "shape (n, 4)":
+        d = np.zeros((32, 4))
+    elif case == "two origins for 32 rays":
+        o = o[:2].copy()
+    elif case == "non-contiguous":
+        d = np.repeat(d, 2, axis=0)[::2]
+    elif case == "tfar wrong length":
+        tfar = np.ones(31)
+    elif case == "tfar int":
+        tfar = np.ones(32, np.int64)
+    elif case == "null origin nan":
+        null = np.array([np.nan, 0, 0], np.float32)
+    elif case == "null origin float64":
+        null = _NULL.astype(np.float64)
+    elif case == "null origin shape":
+        null = np.zeros(4, np.float32)
+    with pytest.raises(exc):
+        getattr(guarded_scene, method)(o, d, tfar, null_origin=null)
+
+
 @pytest.mark.parametrize(
     "meshes, exc",
     [
@@ -425,12 +558,12 @@ def test_scratch_alignment_checked_in_kernel(sphere):
     with ep.PacketScene([sphere]) as scene:
         code = ep._intersect_kernel(
             scene._emb.intersect16, scene._emb.intersect1, scene._handle(), 0, misaligned, 0, 1, 0,
-            o, d, np.empty(1, np.float32), False, *out)
+            o, 1, d, np.empty(1, np.float32), False, ep._NO_NULL_ORIGIN, False, *out)
         assert code == -1
         assert np.all(out[1] == 7)  # nothing was written: Embree was not called
         code = ep._intersect_kernel(
             scene._emb.intersect16, scene._emb.intersect1, scene._handle(), 0, words[: ep._SCRATCH_WORDS],
-            0, 1, 0, o, d, np.empty(1, np.float32), False, *out)
+            0, 1, 0, o, 1, d, np.empty(1, np.float32), False, ep._NO_NULL_ORIGIN, False, *out)
         assert code >= 0 and np.all(out[1] >= 0)
 
 
