@@ -394,7 +394,7 @@ def _pack_partial(fw, idx, of, ostep, df, tfar, has_tfar, null_origin, sanitise)
 
 @njit(nogil=True, cache=True)
 def _recast(fn1, scene, scratch, one_addr, i, of, ostep, df, tfar, has_tfar, null_origin, sanitise,
-            t, prim, geom, u, v, ngf):  # pragma: no cover
+            t, prim, geom, u, v, ngf, want_ng):  # pragma: no cover
     """Cast ray i alone (rtcIntersect1 with NULL arguments, as embreex) and store its hit."""
     iw = scratch.view(np.int32)
     fw = scratch.view(np.float32)
@@ -411,15 +411,16 @@ def _recast(fn1, scene, scratch, one_addr, i, of, ostep, df, tfar, has_tfar, nul
     geom[i] = g
     u[i] = zero if miss else fw[_ONE + 15]
     v[i] = zero if miss else fw[_ONE + 16]
-    ngf[3 * i] = zero if miss else fw[_ONE + 12]
-    ngf[3 * i + 1] = zero if miss else fw[_ONE + 13]
-    ngf[3 * i + 2] = zero if miss else fw[_ONE + 14]
+    if want_ng:
+        ngf[3 * i] = zero if miss else fw[_ONE + 12]
+        ngf[3 * i + 1] = zero if miss else fw[_ONE + 13]
+        ngf[3 * i + 2] = zero if miss else fw[_ONE + 14]
 
 
 @njit(nogil=True, cache=True)
 def _intersect_kernel(
     fn, fn1, scene, query_flags, scratch, p_begin, p_end, width,
-    origins, ostep, directions, tfar, has_tfar, null_origin, sanitise, t, prim, geom, u, v, ng,
+    origins, ostep, directions, tfar, has_tfar, null_origin, sanitise, t, prim, geom, u, v, ng, want_ng,
 ):  # pragma: no cover - numba
     """Cast packets [p_begin, p_end) with rtcIntersect16; -1 if scratch is misaligned,
     else the number of rays cast again alone.
@@ -510,9 +511,10 @@ def _intersect_kernel(
                 geom[i] = g
                 u[i] = zero if miss else hu
                 v[i] = zero if miss else hv
-                ngf[3 * i] = zero if miss else fw[q + 12 * 16]
-                ngf[3 * i + 1] = zero if miss else fw[q + 13 * 16]
-                ngf[3 * i + 2] = zero if miss else fw[q + 14 * 16]
+                if want_ng:
+                    ngf[3 * i] = zero if miss else fw[q + 12 * 16]
+                    ngf[3 * i + 1] = zero if miss else fw[q + 13 * 16]
+                    ngf[3 * i + 2] = zero if miss else fw[q + 14 * 16]
         if edge:  # rare: cast this packet's hits near an edge again, one by one
             for r in range(4):
                 for c in range(4):
@@ -524,7 +526,7 @@ def _intersect_kernel(
                     if iw[q + 18 * 16] != -1 and (hu <= band or hv <= band or one - hu - hv <= band):
                         recast += 1
                         _recast(fn1, scene, scratch, one_addr, first + r * stride + c, of, ostep, df, tfar,
-                                has_tfar, null_origin, sanitise, t, prim, geom, u, v, ngf)
+                                has_tfar, null_origin, sanitise, t, prim, geom, u, v, ngf, want_ng)
     return recast
 
 
@@ -804,7 +806,7 @@ class PacketScene:
         return np.uint64(self._scene)
 
     def intersect(self, origins, directions, tfar=None, *, tile_width=None, threads=1, coherent=True,
-                  null_origin=None):
+                  null_origin=None, geometric_normals=True):
         """Closest hit of each ray (``rtcIntersect16``).
 
         Parameters
@@ -833,13 +835,17 @@ class PacketScene:
             0`` or NaN) is packed as a null ray from this point (outside the scene), so it
             reports a miss. What ``_geometry_kernels.pack_rays`` then a strict call would
             give, without the conversion and validation passes over the batch.
+        geometric_normals : bool
+            False: ``ng`` is not unpacked (the tracer computes its own face normals) and
+            None is returned in its place.
 
         Returns
         -------
         t : (n,) float32 — hit distance, ``inf`` on a miss.
         prim, geom : (n,) int32 — primID and geomID, -1 on a miss.
         u, v : (n,) float32 — barycentrics, ``p = (1 - u - v) v0 + u v1 + v v2``; 0 on a miss.
-        ng : (n, 3) float32 — Embree's unnormalised geometric normal; 0 on a miss.
+        ng : (n, 3) float32 — Embree's unnormalised geometric normal; 0 on a miss (None
+            with ``geometric_normals=False``).
 
         Raises
         ------
@@ -870,14 +876,15 @@ class PacketScene:
         geom = np.empty(n, dtype=np.int32)
         u = np.empty(n, dtype=np.float32)
         v = np.empty(n, dtype=np.float32)
-        ng = np.empty((n, 3), dtype=np.float32)
+        ng = np.empty((n if geometric_normals else 1, 3), dtype=np.float32)
         flags = _RTC_RAY_QUERY_FLAG_COHERENT if coherent else _RTC_RAY_QUERY_FLAG_INCOHERENT
         fns = (self._emb.intersect16, self._emb.intersect1)
         _run_chunks(
             _intersect_kernel, fns, scene, flags, _packet_count(n, width),
-            int(threads), width, (o, ostep, d, tf, has_tfar, null, sanitise, t, prim, geom, u, v, ng),
+            int(threads), width, (o, ostep, d, tf, has_tfar, null, sanitise, t, prim, geom, u, v, ng,
+                                  bool(geometric_normals)),
         )
-        return t, prim, geom, u, v, ng
+        return t, prim, geom, u, v, (ng if geometric_normals else None)
 
     def occluded(self, origins, directions, tfar=None, *, tile_width=None, threads=1, coherent=True,
                  null_origin=None):

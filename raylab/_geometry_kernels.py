@@ -363,6 +363,18 @@ def put_rows(values, rows, out):
 
 
 @numba.njit(**_JIT)
+def fill_misses(hit, value, out):
+    """``out[~hit] = value`` ((n, 3) rows, ``value`` (3,)): the rows of hits are left for the
+    shading to write, so the background is not written under every hit first."""
+    _check3(out)
+    for i in range(hit.shape[0]):
+        if not hit[i]:
+            out[i, 0] = value[0]
+            out[i, 1] = value[1]
+            out[i, 2] = value[2]
+
+
+@numba.njit(**_JIT)
 def group_hits(idx, geom, n_objects, two_side, directions, ng, order, starts):
     """The hit rows ``idx`` grouped by object and side, as ``raylab.render._shade`` splits them:
     group ``2 · geom + back`` with ``back = vectors.dot(direction, ng) > 0`` when ``two_side``

@@ -657,7 +657,10 @@ def _radiance(frame, directions, hits, depth, channel=None, media=None, out=None
     float64 buffer would be when copied into the image); a new float64 array by default.
     """
     n = directions.shape[0]
-    if out is None:
+    if frame.scene.render.kernels == "compiled":  # the background under the misses only: _shade writes every hit
+        out = np.empty((n, 3)) if out is None else out
+        kernels.fill_misses(hits.hit, frame.background, out)
+    elif out is None:
         out = np.broadcast_to(frame.background, (n, 3)).copy()
     else:
         out[...] = frame.background

@@ -340,7 +340,7 @@ class Tracer:
         if self._packets is not None:
             t, prim, geom, u, v, _ = self._packets.intersect(
                 o, d, tf, tile_width=tile_width, threads=threads or self.threads, coherent=kind in COHERENT_KINDS,
-                null_origin=self._null_origin,
+                null_origin=self._null_origin, geometric_normals=False,  # refine takes the face normals
             )
         else:
             t, prim, geom, u, v = self._run_embreex(o, d, tf, occluded=False, threads=threads)
@@ -399,7 +399,8 @@ class Tracer:
                 # the frame's packing path, on rays already float32 and safe: no conversion, no check
                 if query == "intersect":
                     self._packets.intersect(o32, d32, tf32, tile_width=tile_width, threads=threads_per_batch,
-                                            coherent=coherent, null_origin=self._null_origin)
+                                            coherent=coherent, null_origin=self._null_origin,
+                                            geometric_normals=False)
                 else:
                     self._packets.occluded(o32, d32, tf32, threads=threads_per_batch, coherent=coherent,
                                            null_origin=self._null_origin)

@@ -44,9 +44,9 @@ def _spy_on(tracer, monkeypatch):
     spy = _Spy()
     if tracer.backend == "packets":
         monkeypatch.setattr(tracer._packets, "intersect",
-                            lambda o, d, t, tile_width=None, threads=1, coherent=True, null_origin=None: spy.record("i", len(d), threads))
+                            lambda o, d, t, threads=1, **kw: spy.record("i", len(d), threads))
         monkeypatch.setattr(tracer._packets, "occluded",
-                            lambda o, d, t, tile_width=None, threads=1, coherent=True, null_origin=None: spy.record("o", len(d), threads))
+                            lambda o, d, t, threads=1, **kw: spy.record("o", len(d), threads))
     else:
         monkeypatch.setattr(tracer, "_run_embreex",
                             lambda o, d, t, occluded, threads=None: spy.record("o" if occluded else "i", len(d), threads))

@@ -452,6 +452,10 @@ def test_tracer_rays_cast_as_pack_rays_then_a_checked_call(sphere, shared, dtype
                 scene.occluded(o_rows, d[rows], t_rows, tile_width=width, null_origin=_NULL),
                 scene.occluded(o32[rows].copy(), d32[rows].copy(), t32[rows].copy(), tile_width=width))
         hits = scene.intersect(o, d, tfar, null_origin=_NULL)
+        without_ng = scene.intersect(o, d, tfar, null_origin=_NULL, geometric_normals=False)
+    assert without_ng[5] is None  # not unpacked; the rest unchanged
+    for a, b in zip(hits[:5], without_ng[:5]):
+        np.testing.assert_array_equal(a, b)
     degenerate = ~(np.isfinite(d.astype(np.float32)).all(axis=1) & (d.astype(np.float32) != 0).any(axis=1))
     assert degenerate.sum() >= 3 and np.all(hits[1][degenerate] == -1)  # the null rays miss
     assert (hits[1] >= 0).sum() > n // 2  # and most others hit the sphere
@@ -558,12 +562,12 @@ def test_scratch_alignment_checked_in_kernel(sphere):
     with ep.PacketScene([sphere]) as scene:
         code = ep._intersect_kernel(
             scene._emb.intersect16, scene._emb.intersect1, scene._handle(), 0, misaligned, 0, 1, 0,
-            o, 1, d, np.empty(1, np.float32), False, ep._NO_NULL_ORIGIN, False, *out)
+            o, 1, d, np.empty(1, np.float32), False, ep._NO_NULL_ORIGIN, False, *out, True)
         assert code == -1
         assert np.all(out[1] == 7)  # nothing was written: Embree was not called
         code = ep._intersect_kernel(
             scene._emb.intersect16, scene._emb.intersect1, scene._handle(), 0, words[: ep._SCRATCH_WORDS],
-            0, 1, 0, o, 1, d, np.empty(1, np.float32), False, ep._NO_NULL_ORIGIN, False, *out)
+            0, 1, 0, o, 1, d, np.empty(1, np.float32), False, ep._NO_NULL_ORIGIN, False, *out, True)
         assert code >= 0 and np.all(out[1] >= 0)
 
 

@@ -1,6 +1,7 @@
 """The compiled geometry kernels agree with the numpy statements they twin."""
 
 import numpy as np
+import pytest
 
 from raylab import _geometry_kernels as kernels
 from raylab.shading.interpolation import phong_normals
@@ -252,6 +253,20 @@ def test_put_rows_is_fancy_assignment():
     want[rows] = values
     kernels.put_rows(values, rows, out)
     np.testing.assert_array_equal(out, want)
+
+
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+def test_fill_misses_writes_only_the_missed_rows(dtype):
+    """``out[~hit] = background`` as numpy assigns it (rounded to float32 rows), hit rows untouched."""
+    rng = np.random.default_rng(3)
+    hit = rng.random(200) < 0.6
+    background = np.array([0.1, 0.2, 0.3])
+    out = np.full((200, 3), -7.0, dtype)
+    want = out.copy()
+    want[~hit] = background
+    kernels.fill_misses(hit, background, out)
+    np.testing.assert_array_equal(out, want)
+    assert np.all(out[hit] == -7.0) and 0 < hit.sum() < 200
 
 
 def test_serial_camera_directions_equal_the_parallel_ones():
