@@ -253,9 +253,10 @@ def _pass_powers(prm, evaluate_spot, w_att, w_gamma, w_inside, w_lobe, w_spec):
 
 
 @numba.njit(**_JIT)
-def _pass_terms(prm, w_att, w_cos_i, w_spec, terms):
-    """Pass 3: the ambient and diffuse + specular terms, ``terms`` (6, k): rows 0-2 ambient,
-    3-5 direct, one per channel (structure of arrays: the loop vectorises).
+def _pass_terms(prm, w_att, w_cos_i, w_spec, a0, a1, a2, d0, d1, d2):
+    """Pass 3: the ambient (``a0``-``a2``) and diffuse + specular (``d0``-``d2``) terms, one
+    contiguous row per channel (structure of arrays: LLVM vectorises the loop only when each
+    output is a 1-d contiguous array; rows of a 2-d slice kept it scalar, 3x slower).
 
     ``scale = 0`` needs no branch: ``_term(0, x) = 0`` for every ``x``, NaN included.
     """
@@ -267,12 +268,12 @@ def _pass_terms(prm, w_att, w_cos_i, w_spec, terms):
         scale = w_att[i]
         t_diffuse = _term(scale, _maximum(w_cos_i[i], zero), zero)
         t_specular = _term(scale, w_spec[i], zero)
-        terms[0, i] = _term(scale, ca0, zero)
-        terms[1, i] = _term(scale, ca1, zero)
-        terms[2, i] = _term(scale, ca2, zero)
-        terms[3, i] = _term(t_diffuse, cd0, zero) + _term(t_specular, cs0, zero)
-        terms[4, i] = _term(t_diffuse, cd1, zero) + _term(t_specular, cs1, zero)
-        terms[5, i] = _term(t_diffuse, cd2, zero) + _term(t_specular, cs2, zero)
+        a0[i] = _term(scale, ca0, zero)
+        a1[i] = _term(scale, ca1, zero)
+        a2[i] = _term(scale, ca2, zero)
+        d0[i] = _term(t_diffuse, cd0, zero) + _term(t_specular, cs0, zero)
+        d1[i] = _term(t_diffuse, cd1, zero) + _term(t_specular, cs1, zero)
+        d2[i] = _term(t_diffuse, cd2, zero) + _term(t_specular, cs2, zero)
 
 
 @numba.njit(**_JIT)
@@ -301,7 +302,8 @@ def _light_block(soa, k, prm, flags, spec_code, att_code, spot_code, work, lit, 
                        work[0, :k], work[1, :k], lit[0, :k], work[2, :k], lit[1, :k], work[3, :k])
     _pass_powers(prm, not (spot_code == 0 and spot180), work[0, :k], work[1, :k], lit[0, :k], lit[1, :k],
                  work[3, :k])
-    _pass_terms(prm, work[0, :k], work[2, :k], work[3, :k], terms[:, :k])
+    _pass_terms(prm, work[0, :k], work[2, :k], work[3, :k], terms[0, :k], terms[1, :k], terms[2, :k], terms[3, :k],
+                terms[4, :k], terms[5, :k])
 
 
 @numba.njit(parallel=True, **_JIT)
