@@ -64,6 +64,19 @@ def test_row_slices_match_the_full_frame_at_one_sample():
     np.testing.assert_array_equal(full[:, 4:8], part)
 
 
+@pytest.mark.parametrize("compiled", [True, False])
+def test_a_rows_samples_do_not_depend_on_the_rows_generated_with_it(compiled):
+    """Jittered samples: any rows, in any order, are those rows of the full frame (a frame's bands
+    change with the thread count; its image must not)."""
+    cam = Camera(width=8, height=14, spp=4)
+    _, full = camera_rays(cam, seed=9, compiled=compiled)
+    for rows in (slice(5, 11), slice(12, 14), np.array([13, 0, 1, 2, 3, 8, 9, 10, 11]), np.arange(2, 14, 4)):
+        _, part = camera_rays(cam, rows, seed=9, compiled=compiled)
+        np.testing.assert_array_equal(part, full[:, rows])
+    _, other = camera_rays(cam, seed=10, compiled=compiled)
+    assert not np.any(np.all(other == full, axis=-1))  # another seed moves every sample
+
+
 @pytest.mark.parametrize("spp", [1, 4])
 def test_compiled_camera_rays_equal_the_numpy_formula(spp):
     cam = Camera(position=(1.0, 2.0, 3.0), look_at=(0.0, 0.5, -1.0), up=(0.1, 1, 0), fov_deg=52.0,

@@ -77,6 +77,21 @@ def test_point_light_with_opengl_attenuation():
     assert image[32, 32] == pytest.approx(np.asarray(KD) * att, rel=2e-3)
 
 
+def test_jittered_frames_do_not_depend_on_threads_or_bands():
+    """spp = 4: the bands' height and count change with the thread count and ``band_rows``; the
+    image must not (each pixel's samples depend on the seed and its row only)."""
+    d = _scene("phong", light_position=(2.0, 2.0, 3.0, 1.0))
+    d["camera"].update(width=64, height=160, spp=4)
+    scene = scene_from_dict(d, source="test")
+    one = render(scene.with_render(threads=1, band_rows=160))
+    assert one.stats["bands"] == 1
+    for threads, band_rows in ((2, 0), (1, 12), (2, 8)):
+        other = render(scene.with_render(threads=threads, band_rows=band_rows))
+        assert other.stats["bands"] > 1
+        np.testing.assert_array_equal(other.image, one.image)
+    assert not np.array_equal(render(scene.with_render(seed=1)).image, one.image)  # the seed does matter
+
+
 def test_statistics_count_rays_and_hits():
     scene = scene_from_dict(_scene(), source="test")
     result = render(scene)

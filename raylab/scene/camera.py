@@ -15,6 +15,11 @@ import numpy as np
 
 __all__ = ["Camera", "camera_rays"]
 
+#: Rows that share one seeded jitter stream (the height of a 4x4 packet tile): a pixel's samples
+#: depend on the seed and its row only, never on which rows are generated together, so a frame's
+#: bands (their height and order vary with the thread count) give one image.
+JITTER_ROWS = 4
+
 
 @lru_cache(maxsize=64)
 def _basis(position, look_at, up) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -62,16 +67,31 @@ class Camera:
         return math.isqrt(self.spp)
 
 
+def _jitter(seed, row_index, samples, width) -> np.ndarray:
+    """(samples, rows, width, 2) uniform [0, 1) draws: row ``r`` takes row ``r mod JITTER_ROWS``
+    of the ``(samples, JITTER_ROWS, width, 2)`` draws of ``default_rng([seed, r // JITTER_ROWS])``
+    (one generator per group of rows, not per pixel)."""
+    out = np.empty((samples, row_index.size, width, 2))
+    group = row_index // JITTER_ROWS
+    for g in np.unique(group):
+        sel = np.flatnonzero(group == g)
+        draws = np.random.default_rng([seed, int(g)]).random((samples, JITTER_ROWS, width, 2))
+        out[:, sel] = draws[:, row_index[sel] - g * JITTER_ROWS]
+    return out
+
+
 def camera_rays(camera: Camera, rows: slice | None = None, *, seed: int = 0, compiled: bool = True):
     """Primary rays for the pixel rows ``rows`` of ``camera``.
 
     Parameters
     ----------
     camera : Camera
-    rows : slice, optional
-        Pixel rows to generate (default all).
+    rows : slice or 1-d int array, optional
+        Pixel rows to generate, in this order (default all).
     seed : int
-        Seed of the sub-pixel jitter when ``spp > 1`` (rows of the same frame get disjoint streams).
+        Seed of the sub-pixel jitter when ``spp > 1``: each group of ``JITTER_ROWS`` rows has
+        its own stream, seeded by ``(seed, group)``, so a row's samples are the same whatever
+        rows are generated with it.
     compiled : bool
         Evaluate the formula below with its numba twin (``raylab._geometry_kernels``), or with
         numpy (the statement the tests compare it with).
@@ -90,8 +110,7 @@ def camera_rays(camera: Camera, rows: slice | None = None, *, seed: int = 0, com
     ``y = (1 − 2 (i + 0.5) / H) · tan(fov/2)`` with aspect ``a = W / H``. With ``spp = k²`` the
     pixel is cut into ``k x k`` strata and each sample is jittered uniformly inside its stratum.
     """
-    rows = rows or slice(0, camera.height)
-    row_index = np.arange(camera.height)[rows]
+    row_index = np.arange(camera.height)[slice(0, camera.height) if rows is None else rows]
     right, true_up, forward = camera.basis()
     tan_half = math.tan(math.radians(camera.fov_deg) / 2.0)
     aspect = camera.width / camera.height
@@ -99,12 +118,10 @@ def camera_rays(camera: Camera, rows: slice | None = None, *, seed: int = 0, com
     if k == 1:
         offsets = np.full((1, 1, 1, 2), 0.5)
     else:
-        rng = np.random.default_rng([seed, int(row_index[0]) if row_index.size else 0])
         strata = (np.arange(k) + 0.0) / k
         sy, sx = np.meshgrid(strata, strata, indexing="ij")
         base = np.stack([sx.ravel(), sy.ravel()], axis=-1)[:, None, None, :]
-        jitter = rng.random((k * k, row_index.size, camera.width, 2)) / k
-        offsets = base + jitter
+        offsets = base + _jitter(seed, row_index, k * k, camera.width) / k
     if compiled:
         import numba
 
