@@ -411,7 +411,10 @@ def _shadow_visibility(frame, points, ng, error, light, index):
         tfar = np.full(points.shape[0], np.inf)
     else:  # compiled: origins pushed past the error bound, stopping short of the light
         n = index.shape[0]
-        origins, directions, tfar = np.empty((n, 3)), np.empty((n, 3), np.float32), np.empty(n, np.float32)
+        # float32 origins where only Embree reads them (it casts float32: the same rounding, half the
+        # memory); the walk through transparent occluders continues from them in float64
+        origins = np.empty((n, 3), np.float64 if frame.plan.transparent_objects else np.float32)
+        directions, tfar = np.empty((n, 3), np.float32), np.empty(n, np.float32)
         kernels.shadow_rays(np.ascontiguousarray(points), np.ascontiguousarray(ng), np.ascontiguousarray(error),
                             np.asarray(index, dtype=np.int64), position, max(abs(float(x)) for x in position),
                             OFFSET_GAMMA, origins, directions, tfar)

@@ -64,6 +64,12 @@ def test_shadow_ray_kernel_matches_offset_origins():
     kernels.shadow_rays(p, ng, err, sub, light, float(np.abs(light).max()), OFFSET_GAMMA, o2, d2, t2)
     np.testing.assert_array_equal(o2, o[sub])
     np.testing.assert_array_equal(t2, t[sub])
+    # float32 origins (what Embree casts in opaque scenes) are the float64 ones rounded, the rest unchanged
+    o3, d3, t3 = np.empty((1000, 3), np.float32), np.empty((1000, 3), np.float32), np.empty(1000, np.float32)
+    kernels.shadow_rays(p, ng, err, np.arange(1000), light, float(np.abs(light).max()), OFFSET_GAMMA, o3, d3, t3)
+    np.testing.assert_array_equal(o3, o.astype(np.float32))
+    np.testing.assert_array_equal(d3, d)
+    np.testing.assert_array_equal(t3, t)
 
 
 def _same(a, b):
