@@ -58,6 +58,12 @@ __all__ = ["Render", "SceneGeometry", "clear_geometry_cache", "render", "resolve
 #: threads over one, 4 -> 1.6-1.8x).
 BANDS_PER_WORKER = 4
 
+#: The same when the frame transmits light (blend, Snell, Fresnel): each band then pays its
+#: transmission levels' per-call work, down to the last few rays, so fewer bands win (scene (b),
+#: the glass sphere, on two threads, interleaved: 512² 124-130 -> 101-105 ms with 2 instead of 4,
+#: 111-114 ms with 1; 1024² 388 -> 331 ms).
+TRANSMISSION_BANDS_PER_WORKER = 2
+
 #: Keep memory a frame frees for the next one instead of returning it to the system (glibc's
 #: mmap and trim thresholds, process-wide, set by the first render; see ``raylab._memory``:
 #: about 31,000 page faults per 1024x1024 frame without it). Set to False before rendering to
@@ -752,7 +758,8 @@ def _render(scene, geometry, start, source, build_seconds, record_rays, keep_tra
     band = options.band_rows or (1 << 17) // (cam.width * cam.spp)
     workers = frame.tracer.threads
     if workers > 1 and not options.band_rows:  # at least BANDS_PER_WORKER bands per worker
-        band = min(band, -(-cam.height // (BANDS_PER_WORKER * workers)))
+        per_worker = BANDS_PER_WORKER if frame.plan.transmission is None else TRANSMISSION_BANDS_PER_WORKER
+        band = min(band, -(-cam.height // (per_worker * workers)))
         band = max(band, -(-MIN_BAND_RAYS // (cam.width * cam.spp)))  # but none too small
     band = max(4, band - band % 4)  # whole 4x4 packet tiles
     bands = [slice(row, min(row + band, cam.height)) for row in range(0, cam.height, band)]

@@ -92,6 +92,23 @@ def test_jittered_frames_do_not_depend_on_threads_or_bands():
     assert not np.array_equal(render(scene.with_render(seed=1)).image, one.image)  # the seed does matter
 
 
+def test_transmitting_frames_run_in_fewer_bands_with_the_same_image():
+    """Snell frames on two threads: two bands per worker (each band pays every transmission level),
+    four for opaque frames; neither the band layout nor the threads change the image."""
+    d = _scene("phong", light_position=(2.0, 2.0, 3.0, 1.0))
+    d["camera"].update(width=512, height=256)  # 128k rays: bands of 32 rows or more (MIN_BAND_RAYS)
+    d["objects"][0]["material"].update(transparency=0.2, ior=1.5)
+    d["render"] = {"transmission": "snell", "max_depth": 4}
+    glass = scene_from_dict(d, source="test")
+    one, two = render(glass.with_render(threads=1)), render(glass.with_render(threads=2))
+    assert two.stats["bands"] == 4 and two.stats["rays"]["refraction"] > 0
+    np.testing.assert_array_equal(two.image, one.image)
+    del d["render"]
+    d["objects"][0]["material"].update(transparency=1.0)  # t = 1: opaque, nothing to transmit
+    opaque = render(scene_from_dict(d, source="test").with_render(threads=2))
+    assert opaque.stats["bands"] == 8
+
+
 def test_statistics_count_rays_and_hits():
     scene = scene_from_dict(_scene(), source="test")
     result = render(scene)
