@@ -212,8 +212,9 @@ class _Frame:
             # per object and side (front, back): transparency t and the index of refraction per RGB
             self.transparency = np.array([o.transparency for o in self.objects], dtype=np.float64).reshape(-1, 2)
             self.sided_transparency = bool(np.any(self.transparency[:, 0] != self.transparency[:, 1]))
-            self.ior_rgb = np.array(
-                [[np.broadcast_to(np.asarray(ior, dtype=np.float64), (3,)) for ior in o.ior] for o in self.objects]
+            self.ior_rgb = np.array(  # an ior is a float or three (Material checks it); no numpy per object
+                [[(ior,) * 3 if isinstance(ior, (int, float)) else tuple(ior) for ior in o.ior] for o in self.objects],
+                dtype=np.float64,
             ).reshape(-1, 2, 3)
             self.dispersive = np.any(self.ior_rgb != self.ior_rgb[..., :1], axis=(1, 2))  # per object
             self.tracer = geometry.tracer
