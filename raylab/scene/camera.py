@@ -121,7 +121,9 @@ def camera_rays(camera: Camera, rows: slice | None = None, *, seed: int = 0, com
         strata = (np.arange(k) + 0.0) / k
         sy, sx = np.meshgrid(strata, strata, indexing="ij")
         base = np.stack([sx.ravel(), sy.ravel()], axis=-1)[:, None, None, :]
-        offsets = base + _jitter(seed, row_index, k * k, camera.width) / k
+        offsets = _jitter(seed, row_index, k * k, camera.width)
+        offsets /= k  # base + jitter / k, in place (two temporaries of the draws' size fewer)
+        offsets += base
     if compiled:
         import numba
 
