@@ -255,28 +255,18 @@ class Tracer:
         """float32 C-contiguous rays; degenerate rays (zero or non-finite direction, non-finite
         origin, ``tfar <= 0`` or NaN) become a null ray: ``tfar = 0`` from a point outside the
         scene's bounds, so they reach no surface (Embree never sees a NaN) and report a miss / no
-        occlusion. One compiled pass (``_geometry_kernels.pack_rays``): the embreex backend's
-        input, and the recorded batches'. The packet backend makes the same rays while packing
-        (``_tracer_rays``), without this pass."""
+        occlusion. ``_tracer_rays`` then one compiled pass (``_geometry_kernels.pack_rays``): the
+        embreex backend's input, and the recorded batches'. The packet backend makes the same rays
+        while packing, without this pass."""
         from raylab._geometry_kernels import pack_rays
 
-        directions = np.asarray(directions)
-        directions = directions.reshape(-1, 3)
-        if directions.dtype not in (np.float32, np.float64):
-            directions = directions.astype(np.float64)
+        origins, directions, tfar = self._tracer_rays(origins, directions, tfar)
         n = directions.shape[0]
-        origins = np.asarray(origins, dtype=np.float64)  # rounded to float32 in the packing pass
-        shared = origins.ndim == 1 or origins.shape[0] == 1
-        origins = np.ascontiguousarray(origins.reshape(-1, 3) if not shared else origins.reshape(1, 3))
-        if not shared and origins.shape[0] != n:
-            raise ValueError(f"{origins.shape[0]} origins for {n} directions")
-        given = tfar is not None
-        tfar_in = np.ascontiguousarray(np.broadcast_to(tfar, (n,)) if given else np.zeros(1), dtype=np.float64)
         o32 = np.empty((n, 3), np.float32)
         d32 = np.empty((n, 3), np.float32)
         t32 = np.empty(n, np.float32)
-        pack_rays(origins, 0 if shared else 1, np.ascontiguousarray(directions), tfar_in, given,
-                  self._null_origin, o32, d32, t32)
+        pack_rays(origins, 0 if origins.shape[0] == 1 else 1, directions,
+                  np.zeros(1) if tfar is None else tfar, tfar is not None, self._null_origin, o32, d32, t32)
         return o32, d32, t32
 
     def _tracer_rays(self, origins, directions, tfar):
@@ -301,10 +291,16 @@ class Tracer:
             tfar = np.ascontiguousarray(tfar)
         return np.ascontiguousarray(origins), np.ascontiguousarray(directions), tfar
 
-    def _record(self, query, origins, directions, tfar, tile_width, kind) -> None:
-        """Keep the batch, as float32 rays (``_as_rays``), for ``cast_only``."""
-        o32, d32, tf32 = self._as_rays(origins, directions, tfar)
-        self.recording.append((query, o32, d32, tf32, tile_width, kind))
+    def _batch(self, query, origins, directions, tfar, tile_width, kind):
+        """The rays of one query as the backend takes them, counted (and recorded as float32 rays,
+        ``_as_rays``, for ``cast_only`` while recording). Packets convert and make them safe while
+        packing (``_tracer_rays``); embreex takes ``_as_rays``' float32 copy."""
+        rays = (self._tracer_rays if self._packets is not None else self._as_rays)(origins, directions, tfar)
+        if self.recording is not None:
+            o32, d32, tf32 = self._as_rays(origins, directions, tfar) if self._packets is not None else rays
+            self.recording.append((query, o32, d32, tf32, tile_width, kind))  # _run_embreex casts a copy of tfar
+        self._count(kind, rays[1].shape[0])
+        return rays
 
     def _count(self, kind: str, n: int) -> None:
         with self._lock:  # bands of one frame may cast from several threads
@@ -327,14 +323,8 @@ class Tracer:
         -------
         Hits
         """
-        if self.recording is not None:
-            self._record("intersect", origins, directions, tfar, tile_width, kind)
-        if self._packets is not None:  # converted and made safe while packing (no pass of its own)
-            o, d, tf = self._tracer_rays(origins, directions, tfar)
-        else:
-            o, d, tf = self._as_rays(origins, directions, tfar)
+        o, d, tf = self._batch("intersect", origins, directions, tfar, tile_width, kind)
         n = d.shape[0]
-        self._count(kind, n)
         if n == 0 or self.faces.shape[0] == 0:
             return self._empty_hits(n)
         if self._packets is not None:
@@ -348,14 +338,8 @@ class Tracer:
 
     def occluded(self, origins, directions, *, tfar=None, kind: str = "shadow", threads: int | None = None) -> np.ndarray:
         """True where something lies on the segment ``origins + t · directions``, ``0 <= t <= tfar``."""
-        if self.recording is not None:
-            self._record("occluded", origins, directions, tfar, None, kind)
-        if self._packets is not None:  # converted and made safe while packing (no pass of its own)
-            o, d, tf = self._tracer_rays(origins, directions, tfar)
-        else:
-            o, d, tf = self._as_rays(origins, directions, tfar)
+        o, d, tf = self._batch("occluded", origins, directions, tfar, None, kind)
         n = d.shape[0]
-        self._count(kind, n)
         if n == 0 or self.faces.shape[0] == 0:
             return np.zeros(n, dtype=bool)
         if self._packets is not None:
