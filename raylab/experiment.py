@@ -93,6 +93,10 @@ import numpy as np
 import raylab
 from raylab import metrics as _metrics
 from raylab.errors import ConfigError, UserError
+from raylab.keypath import apply_override, parse_key_path
+from raylab.keypath import deepcopy as _deepcopy
+from raylab.keypath import format_parts as _format_parts
+from raylab.keypath import get_value as _get_value
 
 __all__ = [
     "ANALYSES",
@@ -162,7 +166,6 @@ _MASK_KEYS = {"object", "objects"}
 MASKED_SUFFIX = "_masked"
 _TOP_KEYS = {"experiment", "scene", "common", "variants", "grid"}
 _NAME_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
-_SEGMENT_RE = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*)((?:\[\d+\])*)$")
 _MARKER_VERSION = 1
 
 
@@ -330,105 +333,6 @@ def config_hash(resolved: dict[str, Any]) -> str:
     (dates) are converted with ``str``.
     """
     return hashlib.sha256(_canonical_json(resolved).encode("ascii")).hexdigest()
-
-
-def parse_key_path(path: str) -> list[str | int]:
-    """Split a key path such as ``objects[0].shape.subdivisions`` into keys and indices.
-
-    Parameters
-    ----------
-    path : str
-        Dot-separated names, each optionally followed by ``[index]`` parts.
-
-    Returns
-    -------
-    list of str and int
-        ``["objects", 0, "shape", "subdivisions"]``.
-
-    Raises
-    ------
-    ValueError
-        The path is not of that form.
-    """
-    if not isinstance(path, str) or not path:
-        raise ValueError("a key path must be a non-empty string like 'objects[0].shading'")
-    parts: list[str | int] = []
-    for segment in path.split("."):
-        match = _SEGMENT_RE.match(segment)
-        if match is None:
-            raise ValueError(f"malformed key path segment {segment!r} (expected name or name[i])")
-        parts.append(match.group(1))
-        parts.extend(int(i) for i in re.findall(r"\[(\d+)\]", match.group(2)))
-    return parts
-
-
-def apply_override(data: dict[str, Any], path: str, value: Any) -> None:
-    """Set ``value`` at key path ``path`` inside the nested dict ``data``, in place.
-
-    Parameters
-    ----------
-    data : dict
-        A scene dict (tables are dicts, arrays of tables are lists).
-    path : str
-        Key path, see :func:`parse_key_path`.
-    value : object
-        The new value (a TOML value: scalar, list or table). Copied.
-
-    Raises
-    ------
-    ValueError
-        Malformed path, an index out of range, or a path through a non-table value.
-
-    Notes
-    -----
-    Missing tables along the path are created (``render.spp`` works on a scene without
-    ``[render]``); list indices must exist. Whether the value is valid is left to the
-    scene's own validation.
-    """
-    parts = parse_key_path(path)
-    node: Any = data
-    for i, (key, nxt) in enumerate(zip(parts[:-1], parts[1:])):
-        where = _format_parts(parts[: i + 1])
-        if isinstance(key, int):
-            if not isinstance(node, list):
-                raise ValueError(f"{_format_parts(parts[:i])} is not an array")
-            if key >= len(node):
-                raise ValueError(f"index {key} out of range: {_format_parts(parts[:i])} has {len(node)} entries")
-            node = node[key]
-        else:
-            if not isinstance(node, dict):
-                raise ValueError(f"{_format_parts(parts[:i]) or 'the scene'} is not a table")
-            if key not in node:
-                if isinstance(nxt, int):
-                    raise ValueError(f"{where} does not exist in the base scene")
-                node[key] = {}
-            node = node[key]
-        if not isinstance(node, (dict, list)):
-            raise ValueError(f"{where} is a {type(node).__name__}, not a table or array")
-    last = parts[-1]
-    if isinstance(last, int):
-        if not isinstance(node, list):
-            raise ValueError(f"{_format_parts(parts[:-1])} is not an array")
-        if last >= len(node):
-            raise ValueError(f"index {last} out of range: {_format_parts(parts[:-1])} has {len(node)} entries")
-    elif not isinstance(node, dict):
-        raise ValueError(f"{_format_parts(parts[:-1]) or 'the scene'} is not a table")
-    node[last] = _deepcopy(value)
-
-
-def _format_parts(parts: Sequence[str | int]) -> str:
-    out = ""
-    for p in parts:
-        out += f"[{p}]" if isinstance(p, int) else (f".{p}" if out else p)
-    return out
-
-
-def _deepcopy(value: Any) -> Any:
-    if isinstance(value, dict):
-        return {k: _deepcopy(v) for k, v in value.items()}
-    if isinstance(value, list):
-        return [_deepcopy(v) for v in value]
-    return value
 
 
 def _format_value(value: Any) -> str:
@@ -755,20 +659,6 @@ def _grid_axes(src: str, grid: dict[str, Any]) -> list[tuple[str, list[tuple[str
 
 def _is_computed(value: Any) -> bool:
     return isinstance(value, dict) and "computed" in value
-
-
-def _get_value(data: dict[str, Any], path: str) -> Any:
-    """The value at key path ``path`` of ``data``; ValueError if it does not exist."""
-    node: Any = data
-    parts = parse_key_path(path)
-    for i, key in enumerate(parts):
-        ok = (isinstance(key, int) and isinstance(node, list) and key < len(node)) or (
-            isinstance(key, str) and isinstance(node, dict) and key in node)
-        if not ok:
-            raise ValueError(f"a computed value needs an input: {_format_parts(parts[: i + 1])} is not set "
-                             "(set it in the scene, [common] or an earlier grid axis)")
-        node = node[key]
-    return node
 
 
 @functools.lru_cache(maxsize=256)
