@@ -94,6 +94,7 @@ import raylab
 from raylab import metrics as _metrics
 from raylab.errors import ConfigError, UserError
 from raylab.keypath import apply_override, parse_key_path
+from raylab.output import json_safe as _json_safe
 from raylab.keypath import deepcopy as _deepcopy
 from raylab.keypath import format_parts as _format_parts
 from raylab.keypath import get_value as _get_value
@@ -835,23 +836,6 @@ def provenance(experiment: Experiment, config_sha: str, threads: int) -> dict[st
 
 def _now() -> str:
     return datetime.now(timezone.utc).isoformat(timespec="milliseconds")
-
-
-def _json_safe(obj: Any) -> Any:
-    """Convert numpy scalars/arrays and non-finite floats ("inf", "-inf", "nan" strings)."""
-    if isinstance(obj, dict):
-        return {str(k): _json_safe(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_json_safe(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return _json_safe(obj.tolist())
-    if isinstance(obj, np.generic):
-        obj = obj.item()
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return "nan" if math.isnan(obj) else ("inf" if obj > 0 else "-inf")
-    if isinstance(obj, Path):
-        return str(obj)
-    return obj
 
 
 # --------------------------------------------------------------------------- running

@@ -11,6 +11,7 @@ from __future__ import annotations
 import contextlib
 import io
 import json
+import math
 import os
 import tempfile
 from pathlib import Path
@@ -19,6 +20,7 @@ import numpy as np
 
 __all__ = [
     "atomic_path",
+    "json_safe",
     "encode_srgb8",
     "write_bytes",
     "write_json",
@@ -107,3 +109,21 @@ def write_png(path, linear) -> Path:
     buffer = io.BytesIO()
     Image.fromarray(encode_srgb8(linear)).save(buffer, format="PNG")
     return write_bytes(path, buffer.getvalue())
+
+
+def json_safe(obj):
+    """A JSON-able copy: numpy scalars and arrays as Python values, paths as strings, non-finite
+    floats as the strings ``"inf"``, ``"-inf"``, ``"nan"`` (JSON has no such numbers)."""
+    if isinstance(obj, dict):
+        return {str(k): json_safe(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [json_safe(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return json_safe(obj.tolist())
+    if isinstance(obj, np.generic):
+        obj = obj.item()
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return "nan" if math.isnan(obj) else ("inf" if obj > 0 else "-inf")
+    if isinstance(obj, Path):
+        return str(obj)
+    return obj

@@ -284,9 +284,9 @@ def write_report(run_dir: str | os.PathLike) -> Path:
 
 
 def _json_safe(obj: Any) -> Any:
-    from raylab.experiment import _json_safe as safe
+    from raylab.output import json_safe
 
-    return safe(obj)
+    return json_safe(obj)
 
 
 def _scanline_figure(run_dir: Path, resolved: dict, table: dict, entry: dict, title: str):
