@@ -3,6 +3,10 @@
 Bad input (a config error, a missing file, an unwritable output) prints one line to stderr and
 exits with status 2, writing nothing. Anything else that goes wrong is a bug and keeps its
 traceback.
+
+Building the parser imports nothing but the standard library and :mod:`raylab.errors`, so
+``raylab --help`` is instant; each command imports what it needs (numpy, Embree, the experiment
+runner, the report) when it runs.
 """
 
 from __future__ import annotations
@@ -12,19 +16,24 @@ import os
 import sys
 from pathlib import Path
 
-from raylab.errors import UserError
+from raylab.errors import ConfigError, UserError
 
-__all__ = ["main"]
+__all__ = ["build_parser", "int_at_least", "main", "parse_set_value"]
+
+#: Files ``raylab render -o OUT.png`` writes, by suffix (all beside OUT.png).
+RENDER_SUFFIXES = (".png", ".npy", ".exr", ".json")
 
 
-def _check_output_dir(path: Path, flag: str) -> None:
+def _check_output_file(path: Path, flag: str) -> None:
+    """One line and exit 2 if ``path`` cannot be written: a folder in the way, no folder, no access."""
     parent = path.parent if str(path.parent) else Path(".")
     if path.is_dir():
-        raise UserError(f"{flag} {path}: is a directory; give a file name ending in .png")
+        raise UserError(f"{flag}: {path} is a directory (raylab render writes "
+                        f"{', '.join('OUT' + s for s in RENDER_SUFFIXES)})")
     if not parent.is_dir():
-        raise UserError(f"{flag} {path}: folder {parent} does not exist")
+        raise UserError(f"{flag}: folder {parent} does not exist")
     if not os.access(parent, os.W_OK | os.X_OK):
-        raise UserError(f"{flag} {path}: folder {parent} is not writable")
+        raise UserError(f"{flag}: folder {parent} is not writable")
 
 
 def int_at_least(minimum: int):
@@ -42,17 +51,102 @@ def int_at_least(minimum: int):
     return parse
 
 
+# --------------------------------------------------------------------------- render
+
+
+def parse_set_value(text: str):
+    """The value of ``--set KEY=VALUE``: a TOML value if ``text`` parses as one, else ``text`` itself.
+
+    ``phong`` -> ``"phong"``, ``"phong"`` -> ``"phong"``, ``false`` -> ``False``, ``64`` -> ``64``,
+    ``[0, 1, 0]`` -> ``[0, 1, 0]``, ``{ preset = "gold" }`` -> ``{"preset": "gold"}``.
+    """
+    import tomllib
+
+    try:
+        parsed = tomllib.loads(f"value = {text}")
+    except tomllib.TOMLDecodeError:
+        return text
+    if list(parsed) != ["value"]:  # "1\nother = 2": more than one value, so not a value
+        return text
+    return parsed["value"]
+
+
+class _Override:
+    """One scene override from the command line: where it came from, key path, value."""
+
+    def __init__(self, option: str, key: str, value):
+        self.option = option  # as the user wrote it: "--set camera.width=64", "--width 64"
+        self.key = key
+        self.value = value
+
+    def covers(self, key_path: str) -> bool:
+        """Whether an error at ``key_path`` is about this override (same path, or one inside the other)."""
+        from raylab.keypath import format_parts, parse_key_path
+
+        mine = format_parts(parse_key_path(self.key))
+        return any(a == b or a.startswith(b + ".") or a.startswith(b + "[")
+                   for a, b in ((key_path, mine), (mine, key_path)))
+
+
+def _overrides(args) -> list[_Override]:
+    """The shorthands (``--width``, ``--height``, ``--spp``), then every ``--set``, in order."""
+    found = []
+    for flag, key in (("width", "camera.width"), ("height", "camera.height"), ("spp", "camera.spp")):
+        text = getattr(args, flag)
+        if text is not None:
+            found.append(_Override(f"--{flag} {text}", key, parse_set_value(text)))
+    for text in args.set or ():
+        key, eq, value = text.partition("=")
+        key = key.strip()
+        if not eq or not key:
+            raise UserError(f"--set {text}: expected KEY=VALUE, e.g. --set light_model.specular=phong")
+        found.append(_Override(f"--set {key}={value}", key, parse_set_value(value.strip())))
+    return found
+
+
+def _load_scene_with(path: Path, overrides: list[_Override]):
+    """Read the scene file, apply ``overrides`` to its TOML dict, then validate and build it."""
+    from raylab.config import read_toml, scene_from_dict
+    from raylab.keypath import apply_override
+
+    data = read_toml(path)
+    for o in overrides:
+        try:
+            apply_override(data, o.key, o.value)
+        except ValueError as exc:
+            raise UserError(f"{o.option}: {exc} (scene {path})") from None
+    try:
+        return scene_from_dict(data, source=str(path), base_dir=path.parent)
+    except ConfigError as err:
+        culprit = next((o for o in reversed(overrides) if o.covers(err.key_path)), None)
+        if culprit is None:
+            if not overrides:
+                raise
+            given = ", ".join(o.option for o in overrides)
+            raise ConfigError(f"{path} (with {given})", err.key_path, err.value, err.reason) from None
+        raise ConfigError(culprit.option, err.key_path, err.value, err.reason) from None
+    except ValueError as err:  # a scene constructor's own check that the config let through
+        if not overrides:
+            raise
+        given = ", ".join(o.option for o in overrides)
+        raise UserError(f"{path} (with {given}): {err}") from None
+
+
 def _render_command(args) -> int:
-    from raylab.config import load_scene
-    from raylab.output import write_json, write_npy, write_png
+    out = Path(args.output)
+    if out.suffix.lower() != ".png":
+        raise UserError(f"-o {out}: the output must end in .png (the linear .npy and .exr and the .json go beside it)")
+    outputs = [out] + [out.with_suffix(s) for s in RENDER_SUFFIXES[1:]]
+    for path in outputs:  # every file is checked before the first one is written
+        _check_output_file(path, f"-o {out}")
+    overrides = _overrides(args)
+    scene_path = Path(args.scene)
+
+    from raylab.output import json_safe, write_exr, write_json, write_npy, write_png
     from raylab.plan import make_plan
     from raylab.render import render
 
-    out = Path(args.output)
-    if out.suffix.lower() != ".png":
-        raise UserError(f"-o {out}: the output must end in .png (the linear .npy and .json go beside it)")
-    _check_output_dir(out, "-o")
-    scene = load_scene(args.scene)
+    scene = _load_scene_with(scene_path, overrides)
     changes = {}
     if args.threads is not None:
         changes["threads"] = args.threads
@@ -66,9 +160,12 @@ def _render_command(args) -> int:
         print(make_plan(scene).explain())
     result = render(scene)
     stats = dict(result.stats, scene=str(args.scene))
-    write_png(out, result.image)
-    write_npy(out.with_suffix(".npy"), result.image)
-    write_json(out.with_suffix(".json"), stats)
+    if overrides:
+        stats["overrides"] = json_safe({o.key: o.value for o in overrides})
+    write_png(outputs[0], result.image)
+    write_npy(outputs[1], result.image)
+    write_exr(outputs[2], result.image)
+    write_json(outputs[3], stats)
     rays = stats["rays"]
     kinds = ", ".join(f"{k} {v:,}" for k, v in rays.items() if v)
     print(
@@ -77,6 +174,51 @@ def _render_command(args) -> int:
         f"of {stats['threads']} threads ({stats['backend']})"
     )
     return 0
+
+
+# --------------------------------------------------------------------------- run, report
+
+
+def _run_command(args) -> int:
+    """``raylab run``: run the experiments, print where each report is, rewrite the index."""
+    import time
+
+    from raylab.experiment import default_experiment_paths, run_suite
+
+    paths = [Path(p) for p in args.experiments] or default_experiment_paths()
+    if not paths:
+        raise UserError("run: no experiment given and no configs/experiments/*.toml found")
+    t0 = time.perf_counter()
+    run_dirs = run_suite(paths, results_root=args.results, full=args.full, progress=not args.no_progress,
+                         threads=args.threads, report=not args.no_report)
+    for run_dir in run_dirs:
+        run_dir = Path(run_dir)
+        target = run_dir / "report.html" if not args.no_report else run_dir / "table.csv"
+        print(f"{run_dir.parent.name}: {target}")
+    if not args.no_report:
+        from raylab.report import write_index
+
+        print(f"index: {write_index(Path(args.results))}")
+    print(f"{len(run_dirs)} experiment(s) in {time.perf_counter() - t0:.1f} s")
+    return 0
+
+
+def _report_command(args) -> int:
+    """``raylab report``: (re)write the report of every run under RESULTS_DIR, and its index."""
+    from raylab.report import find_runs, write_index, write_report
+
+    root = Path(args.results_dir)
+    runs = find_runs(root)
+    if not runs:
+        raise UserError(f"report: no run folder (with config.resolved.json and table.json) under {root}")
+    for run_dir in runs:
+        print(write_report(run_dir))
+    if runs != [root]:  # a folder of runs, not one run folder
+        print(f"index: {write_index(root)}")
+    return 0
+
+
+# --------------------------------------------------------------------------- materials, bench
 
 
 def _materials_command(args) -> int:
@@ -110,7 +252,11 @@ def _bench_command(args) -> int:
     return int(module.main(argv) or 0)
 
 
+# --------------------------------------------------------------------------- parser
+
+
 def build_parser() -> argparse.ArgumentParser:
+    """The ``raylab`` argument parser (standard library only: nothing heavy is imported)."""
     parser = argparse.ArgumentParser(
         prog="raylab",
         description="A ray-traced testbed for the classic illumination models taught with OpenGL: "
@@ -119,11 +265,21 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
-    p = sub.add_parser("render", help="render one scene to PNG (+ linear .npy and statistics .json)",
-                       description="Render SCENE.toml. Writes OUT.png (sRGB), OUT.npy (linear RGB float32) "
-                       "and OUT.json (rays per kind, hits, seconds per stage, the plan).")
+    p = sub.add_parser("render", help="render one scene to PNG (+ linear .npy and .exr, statistics .json)",
+                       description="Render SCENE.toml. Writes OUT.png (sRGB), OUT.npy and OUT.exr (linear RGB "
+                       "float32) and OUT.json (rays per kind, hits, seconds per stage, the plan). Overrides "
+                       "(--width, --height, --spp, then each --set in order) change the scene file's values "
+                       "before it is validated, by the same key paths as an experiment's variants.")
     p.add_argument("scene", help="scene config (TOML)")
-    p.add_argument("-o", "--output", required=True, help="output PNG path")
+    p.add_argument("-o", "--output", required=True, metavar="OUT.png", help="output PNG path")
+    p.add_argument("--width", metavar="W", default=None, help="image width in pixels (= --set camera.width=W)")
+    p.add_argument("--height", metavar="H", default=None, help="image height in pixels (= --set camera.height=H)")
+    p.add_argument("--spp", metavar="N", default=None,
+                   help="samples per pixel, a perfect square (= --set camera.spp=N)")
+    p.add_argument("--set", action="append", metavar="KEY=VALUE", default=[],
+                   help="override a scene value by key path, e.g. light_model.specular=phong, "
+                   "'objects[0].translate=[0, 1, 0]', render.shadows=false; VALUE is read as a TOML "
+                   "value, or as a bare string if it is not one (repeatable)")
     p.add_argument("--threads", type=int_at_least(0), default=None,
                    help="threads for ray casting and shading (default: render.threads, 0 = all cores)")
     p.add_argument("--backend", choices=("auto", "packets", "embreex"), default=None,
@@ -131,6 +287,30 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-shadows", action="store_true", help="OpenGL-faithful: no shadow rays")
     p.add_argument("--explain", action="store_true", help="print the effects plan before rendering")
     p.set_defaults(func=_render_command)
+
+    p = sub.add_parser("run", help="run experiments (default: the suite in configs/experiments)",
+                       description="Render every variant of each EXPERIMENT.toml, time it, compare it "
+                       "with the reference and write results/<experiment>/<run_id>/ with a report; then "
+                       "rewrite the index of the results folder.")
+    p.add_argument("experiments", nargs="*", metavar="EXPERIMENT.toml",
+                   help="experiment configs to run (default: every configs/experiments/*.toml)")
+    p.add_argument("--full", action="store_true",
+                   help="publication resolution: camera width and height times the experiment's full_scale")
+    p.add_argument("--results", default="results", metavar="DIR",
+                   help="results root; each run goes to DIR/<experiment>/<run_id>/ (default: results)")
+    p.add_argument("--threads", type=int_at_least(1), default=None, metavar="N",
+                   help="render threads (default: number of cores)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--no-report", action="store_true",
+                   help="do not write report.html nor the index at the end")
+    p.set_defaults(func=_run_command)
+
+    p = sub.add_parser("report", help="write the HTML report of a results folder",
+                       description="Rewrite report.html of every run folder at or below RESULTS_DIR from "
+                       "the files on disk and, unless RESULTS_DIR is itself a run folder, its index.html.")
+    p.add_argument("results_dir", metavar="RESULTS_DIR",
+                   help="a run folder, or a folder holding run folders (one report each, plus an index)")
+    p.set_defaults(func=_report_command)
 
     p = sub.add_parser("materials", help="list the material presets (the course's 24 teapots)")
     p.set_defaults(func=_materials_command)
@@ -145,20 +325,6 @@ def build_parser() -> argparse.ArgumentParser:
     group.add_argument("--write-baseline", action="store_true",
                        help="regenerate benchmarks/baseline.json (the regression guard's ratio)")
     p.set_defaults(func=_bench_command)
-
-    try:
-        from raylab import experiment
-    except ImportError:  # pragma: no cover - experiment module absent
-        experiment = None
-    if experiment is not None:
-        p = sub.add_parser("run", help="run experiments (default: the suite in configs/experiments)",
-                           description="Render every variant of each EXPERIMENT.toml, time it, compare it "
-                           "with the reference and write results/<experiment>/<run_id>/ with a report.")
-        experiment.add_run_arguments(p)
-        p.set_defaults(func=experiment.run_command)
-        p = sub.add_parser("report", help="write the HTML report of a results folder")
-        experiment.add_report_arguments(p)
-        p.set_defaults(func=experiment.report_command)
     return parser
 
 

@@ -3,7 +3,7 @@
 Every writer writes to a temporary file in the destination folder, flushes it to disk, then
 renames it over the final name (``os.replace`` is atomic on POSIX). PNGs are sRGB-encoded
 from linear RGB with colour-science (IEC 61966-2-1 transfer function) and quantised to 8 bits;
-linear data is kept as ``.npy`` float32.
+linear data is kept as ``.npy`` float32 and as OpenEXR (``write_exr``: float32 R, G, B, lossless).
 """
 
 from __future__ import annotations
@@ -23,6 +23,7 @@ __all__ = [
     "json_safe",
     "encode_srgb8",
     "write_bytes",
+    "write_exr",
     "write_json",
     "write_npy",
     "write_png",
@@ -108,6 +109,32 @@ def write_png(path, linear) -> Path:
 
     buffer = io.BytesIO()
     Image.fromarray(encode_srgb8(linear)).save(buffer, format="PNG")
+    return write_bytes(path, buffer.getvalue())
+
+
+def write_exr(path, linear) -> Path:
+    """Write a linear RGB (H, W, 3) image as an OpenEXR file, atomically.
+
+    Three float32 channels ``R``, ``G``, ``B`` (no sRGB encoding, no clipping: the values are the
+    ``.npy``'s, NaN and infinities included), one scanline part, ZIP compression (lossless, so
+    reading the file back gives the float32 image bit for bit). No chromaticities attribute:
+    readers then assume Rec. 709 / sRGB primaries, which are raylab's linear RGB.
+
+    Notes
+    -----
+    Uses the ``openexr`` package (the Academy Software Foundation's bindings); the file is
+    encoded in memory and written through :func:`write_bytes`.
+    """
+    import OpenEXR
+
+    image = np.asarray(linear)
+    if image.ndim != 3 or image.shape[2] != 3:
+        raise ValueError(f"write_exr expects an (H, W, 3) RGB image, got shape {image.shape}")
+    image = image.astype(np.float32, copy=False)
+    channels = {name: np.ascontiguousarray(image[..., i]) for i, name in enumerate("RGB")}
+    header = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}
+    buffer = io.BytesIO()
+    OpenEXR.File(header, channels).write(buffer)
     return write_bytes(path, buffer.getvalue())
 
 
