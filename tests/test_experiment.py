@@ -44,7 +44,8 @@ def _write(tmp_path, body, name="tiny.toml", *, repeats=2, extra=""):
         name = "tiny"
         question = "How far are flat and Gouraud from exact normals?"
         reference = "exact"
-        repeats = {repeats}
+        min_repeats = {repeats}
+        max_repeats = {repeats}
         warmup = 1
         metrics = ["rmse", "psnr", "flip"]
         {extra}
@@ -170,8 +171,15 @@ def test_bad_experiment_values(tmp_path):
             ex.load_experiment(_write(tmp_path, VARIANTS, extra=extra))
     text = _write(tmp_path, VARIANTS).read_text()
     for old, new, key in [
-        ("repeats = 2", "repeats = 0", "experiment.repeats = 0"),
-        ("repeats = 2", "repeats = true", "experiment.repeats = True"),
+        ("min_repeats = 2", "min_repeats = 0", "experiment.min_repeats = 0"),
+        ("min_repeats = 2", "min_repeats = true", "experiment.min_repeats = True"),
+        ("min_repeats = 2", "repeats = 2", "experiment.repeats = 2: replaced by min_repeats"),
+        ("max_repeats = 2", "max_repeats = 1", "experiment.max_repeats = 1"),
+        ("warmup = 1", "warmup = 0", "experiment.warmup = 0"),
+        ("warmup = 1", "time_budget = nan", "experiment.time_budget = nan"),
+        ("warmup = 1", 'answer = "nope"', "experiment.answer = 'nope'"),
+        ("warmup = 1", 'figures = ["pareto"]', "experiment.figures[0] = 'pareto'"),
+        ("warmup = 1", 'figures = ["analysis:0"]', "experiment.figures[0] = 'analysis:0'"),
         ('metrics = ["rmse", "psnr", "flip"]', 'metrics = ["rmse", "ssim"]', "experiment.metrics[1] = 'ssim'"),
         ('name = "tiny"', 'name = "../up"', "experiment.name = '../up'"),
     ]:
@@ -236,7 +244,14 @@ def test_runner_on_tiny_experiment(tmp_path):
         walls = stats["timing"]["wall_seconds"]
         assert len(walls) == 2 and all(w > 0 for w in walls)
         assert row["seconds_median"] == pytest.approx(float(np.median(walls)))
-        assert row["seconds_median"] > 0
+        assert row["seconds_median"] > 0 and row["seconds_repeats"] == 2
+        # two samples: the interval is their range (coverage 1 - 2 / 2^2 = 0.5, not converged)
+        assert (row["seconds_ci_low"], row["seconds_ci_high"]) == (min(walls), max(walls))
+        assert not row["seconds_converged"] and row["first_call_seconds"] > 0
+        assert row["group"] == "exact"
+        stages = {k: v for k, v in row.items() if k.startswith("seconds.")}
+        assert "seconds.other" in stages and "seconds.total" not in stages
+        assert sum(stages.values()) == pytest.approx(row["seconds_median"], rel=1e-9)
         assert stats["render"]["rays"]["primary"] == 16 * 12  # one ray per pixel, spp = 1
         image = np.load(run_dir / f"{row['stem']}.npy")
         assert image.shape == (12, 16, 3) and image.dtype == np.float32
@@ -252,40 +267,44 @@ def test_runner_on_tiny_experiment(tmp_path):
     csv_lines = (run_dir / "table.csv").read_text().splitlines()
     assert len(csv_lines) == 1 + 3 and csv_lines[0].startswith("variant,")
 
-    page = (run_dir / "report.html").read_text()
-    import base64
+    assert (run_dir / "report.html").is_file()
 
-    for row in rows:
-        for suffix in (".png", ".error.png"):
-            encoded = base64.b64encode((run_dir / f"{row['stem']}{suffix}").read_bytes()).decode()
-            assert encoded in page
-    assert (run_dir / "figures" / "pareto.png").is_file()
+
+def test_interrupt_inside_the_first_group_leaves_no_folder(tmp_path):
+    """A reference group is written only once all of it is rendered and timed."""
+    path = _write(tmp_path, VARIANTS, repeats=2)
+    results = tmp_path / "results"
+    with pytest.raises(KeyboardInterrupt):
+        ex.run_experiment(path, results_root=results, progress=False, threads=1,
+                          render_fn=CountingRender(interrupt_at=3))
+    assert not results.exists()
 
 
 def test_resume_after_interrupt_does_not_rerender(tmp_path):
-    path = _write(tmp_path, VARIANTS, repeats=2)
+    path = _grouped(tmp_path, 'reference_per = ["backdrop"]')
     results = tmp_path / "results"
-    per_variant = 1 + 2
-    # Interrupted at the first render of the second variant.
+    per_variant = 1 + 2  # one warm-up, two timed renders
+    # Interrupted at the first render of the second group (backdrop=light).
     with pytest.raises(KeyboardInterrupt):
         ex.run_experiment(path, results_root=results, progress=False, threads=1,
-                          render_fn=CountingRender(interrupt_at=per_variant + 1))
+                          render_fn=CountingRender(interrupt_at=2 * per_variant + 1))
     (run_dir,) = list((results / "tiny").iterdir())
-    assert (run_dir / "exact.done.json").is_file()
-    assert not (run_dir / "flat.done.json").exists()
+    dark = ["backdrop=dark,shading=exact", "backdrop=dark,shading=flat"]
+    light = ["backdrop=light,shading=exact", "backdrop=light,shading=flat"]
+    assert all((run_dir / f"{n}.done.json").is_file() for n in dark)
+    assert not any((run_dir / f"{n}.done.json").exists() for n in light)
     assert not (run_dir / "table.json").exists()
-    marker_before = (run_dir / "exact.done.json").read_text()
-    npy_mtime = (run_dir / "exact.npy").stat().st_mtime_ns
+    marker_before = (run_dir / f"{dark[0]}.done.json").read_text()
+    npy_mtime = (run_dir / f"{dark[1]}.npy").stat().st_mtime_ns
 
     counter = CountingRender()
     again = ex.run_experiment(path, results_root=results, progress=False, threads=1, render_fn=counter)
     assert again == run_dir
-    assert counter.calls == 2 * per_variant  # only flat and gouraud were rendered
-    assert (run_dir / "exact.done.json").read_text() == marker_before
-    assert (run_dir / "exact.npy").stat().st_mtime_ns == npy_mtime
-    rows = _table(run_dir)["rows"]
-    assert [r["variant"] for r in rows] == ["exact", "flat", "gouraud"]
-    assert rows[1]["rmse"] > 0
+    assert counter.calls == 2 * per_variant  # only the light group was rendered
+    assert (run_dir / f"{dark[0]}.done.json").read_text() == marker_before
+    assert (run_dir / f"{dark[1]}.npy").stat().st_mtime_ns == npy_mtime
+    rows = {r["variant"]: r for r in _table(run_dir)["rows"]}
+    assert rows[light[1]]["rmse"] > 0
 
     # A third run renders nothing.
     counter = CountingRender()
@@ -331,18 +350,14 @@ def test_cli_glue_runs_and_reports(tmp_path, capsys, monkeypatch):
     _write(exps, VARIANTS, name="a.toml", repeats=1)
     (exps / "b.toml").write_text((exps / "a.toml").read_text().replace('name = "tiny"', 'name = "tiny2"'))
     monkeypatch.chdir(tmp_path)
-    parser = argparse.ArgumentParser()
-    ex.add_run_arguments(parser)
-    args = parser.parse_args(["--no-progress", "--threads", "1"])
-    assert ex.run_command(args) == 0
+    from raylab.cli import main
+
+    assert main(["run", "--no-progress", "--threads", "1"]) == 0
     out = capsys.readouterr().out
     assert "tiny:" in out and "tiny2:" in out and "report.html" in out
     assert (tmp_path / "results" / "index.html").is_file()
-
-    parser = argparse.ArgumentParser()
-    ex.add_report_arguments(parser)
-    assert ex.report_command(parser.parse_args([str(tmp_path / "results")])) == 0
-    assert ex.report_command(parser.parse_args([str(tmp_path / "nothing")])) == 2
+    assert main(["report", str(tmp_path / "results")]) == 0
+    assert main(["report", str(tmp_path / "nothing")]) == 2
 
 
 def test_suite_validates_every_config_before_rendering(tmp_path):
@@ -497,10 +512,8 @@ def test_default_suite_configs_are_valid():
     assert {"shading", "specular", "spot", "attenuation", "viewer", "sampling", "precision"} <= names
     assert "example_tiny" not in names
     for path in paths:
-        if path.stem == "transparency":  # another engineer's config: only check that it exists
-            continue
         e = ex.load_experiment(path)
-        assert e.question.endswith("?") and e.repeats >= 3
+        assert e.question.endswith("?") and e.timing.min_repeats >= 5 and e.answer is not None
 
 
 def test_example_tiny_still_loads():

@@ -22,7 +22,7 @@ import numpy as np
 import pytest
 
 from raylab.config import scene_from_dict
-from raylab.experiment import apply_override, load_experiment, run_experiment
+from raylab.experiment import TimingRule, apply_override, load_experiment, run_experiment
 from raylab.render import render
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -188,7 +188,7 @@ def sweep_table(tmp_path_factory):
     wanted |= {_variant(f"ball-r{r}", m) for r in RADII for m in ("blend", "snell")}
     assert wanted <= {v.name for v in exp.variants}
     subset = dataclasses.replace(exp, variants=tuple(v for v in exp.variants if v.name in wanted),
-                                 repeats=1, warmup=0, metrics=("rmse",))
+                                 timing=TimingRule(warmup=1, min_repeats=1, max_repeats=1), metrics=("rmse",))
     run_dir = run_experiment(subset, results_root=tmp_path_factory.mktemp("results"), progress=False,
                              threads=2, report=False)
     table = json.loads((run_dir / "table.json").read_text())
@@ -197,28 +197,28 @@ def sweep_table(tmp_path_factory):
 
 def test_blend_error_grows_with_slab_thickness_in_the_experiment_table(sweep_table):
     _, rows = sweep_table
-    masked = [rows[_variant(f"slab-h{h}", "snell")]["rmse_masked"] for h in THICKNESS]
-    whole = [rows[_variant(f"slab-h{h}", "snell")]["rmse"] for h in THICKNESS]
+    masked = [rows[_variant(f"slab-h{h}", "blend")]["rmse_masked"] for h in THICKNESS]
+    whole = [rows[_variant(f"slab-h{h}", "blend")]["rmse"] for h in THICKNESS]
     assert np.all(np.diff(masked) > 0), masked
     assert np.all(np.diff(whole) > 0), whole
     assert masked[0] > 0.05  # even the thinnest window is visibly wrong at its edges (TIR in its sides)
-    assert all(rows[_variant(f"slab-h{h}", "blend")]["rmse_masked"] == 0.0 for h in THICKNESS)
+    assert all(rows[_variant(f"slab-h{h}", "snell")]["rmse_masked"] == 0.0 for h in THICKNESS)
 
 
 def test_blend_error_grows_with_curvature_in_the_experiment_table(sweep_table):
     # over the pixels that see the ball (where the blend is used), smaller ball = more curved =
     # larger error; the whole-frame error falls instead, only because the ball covers fewer pixels
     _, rows = sweep_table
-    snell = [rows[_variant(f"ball-r{r}", "snell")] for r in RADII]
-    masked = [r["rmse_masked"] for r in snell]
-    whole = [r["rmse"] for r in snell]
-    pixels = [r["mask_pixels"] for r in snell]
+    blend = [rows[_variant(f"ball-r{r}", "blend")] for r in RADII]
+    masked = [r["rmse_masked"] for r in blend]
+    whole = [r["rmse"] for r in blend]
+    pixels = [r["mask_pixels"] for r in blend]
     assert np.all(np.diff(masked) > 0), masked
     assert np.all(np.diff(whole) < 0), whole
     assert np.all(np.diff(pixels) < 0), pixels
     # outside the mask blend and Snell both see the emissive backdrop straight on: the whole-frame
     # squared error is the masked one diluted by the pixel count (96 x 96)
-    for r in snell:
+    for r in blend:
         assert r["rmse"] ** 2 * 96 * 96 == pytest.approx(r["rmse_masked"] ** 2 * r["mask_pixels"], rel=1e-6)
 
 
@@ -227,12 +227,12 @@ def test_masked_rmse_of_the_table_from_the_run_files(sweep_table):
     run_dir, rows = sweep_table
     for r in ("0.6", "0.2"):
         snell, blend = rows[_variant(f"ball-r{r}", "snell")], rows[_variant(f"ball-r{r}", "blend")]
-        img = np.load(run_dir / f"{snell['stem']}.npy").astype(np.float64)
-        ref = np.load(run_dir / f"{blend['stem']}.npy").astype(np.float64)
+        img = np.load(run_dir / f"{blend['stem']}.npy").astype(np.float64)
+        ref = np.load(run_dir / f"{snell['stem']}.npy").astype(np.float64)
         mask = (np.load(run_dir / f"{snell['stem']}.object_id.npy") == 1) | (
             np.load(run_dir / f"{blend['stem']}.object_id.npy") == 1)
-        assert mask.sum() == snell["mask_pixels"] > 50
-        assert snell["rmse_masked"] == pytest.approx(np.sqrt(np.mean((img[mask] - ref[mask]) ** 2)), rel=1e-9)
+        assert mask.sum() == blend["mask_pixels"] > 50
+        assert blend["rmse_masked"] == pytest.approx(np.sqrt(np.mean((img[mask] - ref[mask]) ** 2)), rel=1e-9)
 
 
 def test_ior_one_variants_of_the_experiment_are_exact(bench):

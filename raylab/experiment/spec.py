@@ -1,16 +1,21 @@
-"""Experiments: variants of a scene, rendered, timed and measured against a reference.
+"""Experiment configs: the variants of a scene to compare, their references, and what to show.
 
 An experiment config (TOML) names a base scene, the variants to compare (as overrides of
 the scene by key path, or as a cartesian grid of them), the reference variant, the metrics
-and the number of timing repeats::
+and how to time them::
 
     [experiment]
     name = "shading"                 # folder name under results/: letters, digits, _ . -
     question = "How far are flat, Gouraud and Phong shading from exact normals?"
     scene = "../scenes/sphere.toml"  # relative to this file; or an inline [scene] table
     reference = "exact"              # a variant name
-    repeats = 3                      # timed renders after `warmup` untimed ones (default 3)
-    warmup = 1                       # default 1
+    warmup = 1                       # untimed renders first (default 1; the first one's time
+                                     #   is reported on its own as first_call_seconds)
+    min_repeats = 5                  # timed renders at least (default 5), then more until the
+    max_repeats = 100                #   95% interval of the median is within +-5% of it, or
+    time_budget = 0.5                #   max_repeats, or time_budget seconds of timed renders
+    figures = ["front", "images"]    # the figures that answer the question, in order (FIGURES)
+    answer = "shading"               # the function that states the answer (see answers.ANSWERS)
     metrics = ["rmse", "flip"]       # default: every metric of raylab.metrics.METRICS
     data_range = 1.0                 # PSNR peak (default 1.0)
     full_scale = 4                   # --full multiplies camera width/height by this (default 4)
@@ -55,74 +60,45 @@ masked score is the mean over the mask of the FLIP map of the full images.
 Results go to ``results/<name>/<run_id>/`` where ``run_id`` is the first 12 hex digits of
 the SHA-256 of the resolved config (every variant's full scene dict, the experiment
 settings, the thread count and raylab's version; written as ``config.resolved.json``).
-The same config resumes in the same folder; an edited config gets a new folder. Per
-variant (file stem = the name with unsafe characters replaced): ``.png`` (sRGB),
-``.npy`` (linear float32), ``.object_id.npy`` ((H, W) int32 object index per pixel, -1 on a
-miss; when the renderer returns one, always with a mask), ``.error.png`` / ``.error.npy``
-(FLIP error map against the reference), ``.stats.json`` (render statistics, timing,
-metrics) and, written last,
-``.done.json``, the marker that lets a rerun skip the variant. Then ``table.csv`` and
-``table.json`` (one row per variant) and, unless disabled, ``report.html``.
+The same config resumes in the same folder; an edited config gets a new folder. What the
+folder holds is described in ``docs/results.md``.
 """
 
 from __future__ import annotations
 
-import argparse
-import csv
 import functools
 import hashlib
-import importlib.metadata
-import io
 import itertools
 import json
 import math
 import os
-import platform
 import re
-import subprocess
-import sys
-import time
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field
-from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 import raylab
 from raylab import metrics as _metrics
-from raylab.errors import ConfigError, UserError
+from raylab.errors import ConfigError
+from raylab.experiment.answers import ANSWERS
 from raylab.keypath import apply_override, parse_key_path
-from raylab.output import json_safe as _json_safe
 from raylab.keypath import deepcopy as _deepcopy
-from raylab.keypath import format_parts as _format_parts
 from raylab.keypath import get_value as _get_value
 
 __all__ = [
     "ANALYSES",
     "COMPUTED",
+    "FIGURES",
     "MASKED_SUFFIX",
     "Experiment",
+    "TimingRule",
     "Variant",
-    "add_report_arguments",
-    "add_run_arguments",
-    "apply_override",
+    "build_scene",
+    "canonical_json",
     "config_hash",
-    "default_experiment_paths",
     "load_experiment",
-    "parse_key_path",
-    "report_command",
-    "run_command",
-    "run_experiment",
-    "run_suite",
 ]
-
-#: Packages whose versions are recorded with every run.
-PROVENANCE_PACKAGES = (
-    "raylab", "numpy", "embreex", "trimesh", "colour-science", "numba",
-    "flip-evaluator", "matplotlib", "scipy", "tqdm", "pillow",
-)
 
 _REQUIRED = object()
 
@@ -136,14 +112,17 @@ _REQUIRED = object()
 #:   levels of grid axis ``x``, one line per combination of the other axes; ``time`` is
 #:   ``"ratio"`` (time over the time of the variant's reference) or ``"seconds"``, of the
 #:   whole render or, with ``stage``, of one stage of the statistics (e.g. ``"shading"``);
-#:   ``fit_slope`` fits ``log metric = a + b log x`` per line (needs numeric levels).
+#:   ``fit_slope`` fits ``log metric = a + b log x`` per line (needs numeric levels);
+#:   ``x_values`` (a table level -> number) draws only those levels of ``x``, at those
+#:   positions (a named axis such as transparency's ``specimen`` swept one quantity at a
+#:   time), labelled ``x_label``.
 #: - ``blinn_fit``: for each Phong exponent, the Blinn-Phong exponent fitted to it at each
 #:   view angle (``raylab.analysis.fit_blinn_exponent``), and the residuals.
 #: - ``spot_polar``: goniometric (polar) diagrams of ``cos^c γ`` inside the cutoff.
 ANALYSES: dict[str, dict[str, Any]] = {
     "scanline_profile": {"row_fraction": 0.5, "variants": None, "channel": "luminance", "log_y": False},
     "sweep": {"x": _REQUIRED, "metric": None, "log_x": False, "log_y": True, "time": "ratio",
-              "stage": None, "fit_slope": False},
+              "stage": None, "fit_slope": False, "x_values": None, "x_label": None},
     "blinn_fit": {"phong_exponents": [1, 8, 32, 128], "view_angles_deg": [0, 30, 60, 80],
                   "domain": "hemisphere"},
     "spot_polar": {"exponents": [1, 4, 32], "cutoff_deg": 90.0},
@@ -158,16 +137,47 @@ COMPUTED: dict[str, dict[str, Any]] = {
 }
 
 _EXPERIMENT_KEYS = {
-    "name", "question", "scene", "reference", "repeats", "warmup", "metrics",
-    "data_range", "full_scale", "analysis", "reference_per", "mask",
+    "name", "question", "scene", "reference", "warmup", "min_repeats", "max_repeats", "time_budget",
+    "metrics", "data_range", "full_scale", "analysis", "reference_per", "mask", "figures", "answer",
 }
+
+#: Figures a report can show, named in ``experiment.figures`` (in the order given):
+#: ``front`` error against time with each reference group's noise-aware front; ``images`` each
+#: variant's image and error map; ``stages`` where each frame's time goes; ``stability`` rays,
+#: plan and the hard-case counters per variant; ``analysis`` every ``experiment.analysis``
+#: entry (``analysis:I`` one of them).
+FIGURES = ("front", "images", "stages", "stability", "analysis")
+_DEFAULT_FIGURES = ("front", "analysis", "images", "stages", "stability")
+
+
+@dataclass(frozen=True)
+class TimingRule:
+    """How a variant's frame time is measured (see :mod:`raylab.experiment.timing`).
+
+    ``warmup`` untimed renders first (the first one's time is kept as ``first_call_seconds``:
+    kernel loading and the BVH build land there); then timed renders, interleaved with the other
+    variants of the same reference group, at least ``min_repeats`` and then until the
+    ``confidence`` interval of the median lies within ``target`` (relative) of it, or
+    ``max_repeats``, or ``budget_seconds`` of timed renders.
+    """
+
+    warmup: int = 1
+    min_repeats: int = 5
+    max_repeats: int = 100
+    budget_seconds: float = 0.5
+    target: float = 0.05
+    confidence: float = 0.95
+
+    def as_dict(self) -> dict[str, Any]:
+        return {"method": "adaptive-interleaved", "warmup": self.warmup, "min_repeats": self.min_repeats,
+                "max_repeats": self.max_repeats, "budget_seconds": self.budget_seconds,
+                "target_relative_halfwidth": self.target, "confidence": self.confidence}
 _MASK_KEYS = {"object", "objects"}
 
 #: Suffix of a metric's column when it is computed over the ``experiment.mask`` pixels only.
 MASKED_SUFFIX = "_masked"
 _TOP_KEYS = {"experiment", "scene", "common", "variants", "grid"}
 _NAME_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
-_MARKER_VERSION = 1
 
 
 # --------------------------------------------------------------------------- config
@@ -223,13 +233,18 @@ class Experiment:
     scene_base_dir : pathlib.Path
         Directory relative to which the scene's mesh paths resolve.
     reference : str
-    repeats, warmup : int
+    timing : TimingRule
     metrics : tuple[str, ...]
     data_range : float
     full : bool
     full_scale : int
     analysis : tuple[dict, ...]
         Validated ``experiment.analysis`` entries, ``{"type": NAME, option: value}``.
+    figures : tuple[str, ...]
+        The figures that answer the question, in order (``FIGURES``; ``analysis:I`` expanded).
+    answer : str or None
+        Name of the function of :data:`raylab.experiment.answers.ANSWERS` that states the answer
+        (None: the generic statement of each group's front).
     variants : tuple[Variant, ...]
         References first (``reference``, then the other ``reference_per`` references), then
         the others in config order (explicit variants, then the grid).
@@ -250,14 +265,15 @@ class Experiment:
     scene_source: str
     scene_base_dir: Path
     reference: str
-    repeats: int
-    warmup: int
+    timing: TimingRule
     metrics: tuple[str, ...]
     data_range: float
     full: bool
     full_scale: int
     analysis: tuple[dict[str, Any], ...]
     variants: tuple[Variant, ...]
+    figures: tuple[str, ...] = _DEFAULT_FIGURES
+    answer: str | None = None
     axes: tuple[str, ...] = ()
     reference_per: tuple[str, ...] = ()
     mask: tuple[str, ...] = ()
@@ -287,8 +303,9 @@ class Experiment:
             "name": self.name,
             "question": self.question,
             "reference": self.reference,
-            "repeats": self.repeats,
-            "warmup": self.warmup,
+            "timing": self.timing.as_dict(),
+            "figures": list(self.figures),
+            "answer": self.answer,
             "metrics": list(self.metrics),
             "data_range": self.data_range,
             "full": self.full,
@@ -311,7 +328,8 @@ class Experiment:
         }
 
 
-def _canonical_json(obj: Any) -> str:
+def canonical_json(obj: Any) -> str:
+    """Keys sorted, no whitespace, ASCII only; values TOML cannot hold (dates) as ``str``."""
     return json.dumps(obj, sort_keys=True, separators=(",", ":"), ensure_ascii=True, default=str)
 
 
@@ -333,7 +351,7 @@ def config_hash(resolved: dict[str, Any]) -> str:
     Canonical JSON: keys sorted, no whitespace, ASCII only; values TOML cannot hold
     (dates) are converted with ``str``.
     """
-    return hashlib.sha256(_canonical_json(resolved).encode("ascii")).hexdigest()
+    return hashlib.sha256(canonical_json(resolved).encode("ascii")).hexdigest()
 
 
 def _format_value(value: Any) -> str:
@@ -343,7 +361,7 @@ def _format_value(value: Any) -> str:
         return value
     if isinstance(value, (int, float)):
         return repr(value)
-    return _canonical_json(value)
+    return canonical_json(value)
 
 
 def _stem_for(name: str, taken: set[str]) -> str:
@@ -401,6 +419,10 @@ def load_experiment(path: str | os.PathLike, *, full: bool = False) -> Experimen
     exp = data.get("experiment")
     if not isinstance(exp, dict):
         raise ConfigError(src, "experiment", exp, "missing or not a table: an experiment needs [experiment]")
+    if "repeats" in exp:  # the fixed count timed 1-20 ms frames as noise: say what replaced it
+        raise ConfigError(src, "experiment.repeats", exp["repeats"],
+                          "replaced by min_repeats (default 5), max_repeats and time_budget: timing now "
+                          "repeats until the median's 95% interval is within 5%")
     for key in exp:
         if key not in _EXPERIMENT_KEYS:
             raise ConfigError(src, f"experiment.{key}", exp[key],
@@ -425,8 +447,17 @@ def load_experiment(path: str | os.PathLike, *, full: bool = False) -> Experimen
             raise ConfigError(src, f"experiment.{key}", value, f"must be an integer >= {minimum}")
         return value
 
-    repeats = int_key("repeats", 3, 1)
-    warmup = int_key("warmup", 1, 0)
+    warmup = int_key("warmup", 1, 1)
+    min_repeats = int_key("min_repeats", 5, 1)
+    max_repeats = int_key("max_repeats", max(100, min_repeats), min_repeats)
+    budget = exp.get("time_budget", 0.5)
+    if not _is_number(budget) or not math.isfinite(budget) or budget < 0:
+        raise ConfigError(src, "experiment.time_budget", budget, "must be a finite number of seconds >= 0")
+    timing = TimingRule(warmup=warmup, min_repeats=min_repeats, max_repeats=max_repeats,
+                        budget_seconds=float(budget))
+    answer = exp.get("answer")
+    if answer is not None and answer not in ANSWERS:
+        raise ConfigError(src, "experiment.answer", answer, f"unknown answer function; known: {sorted(ANSWERS)}")
     full_scale = int_key("full_scale", 4, 1)
 
     data_range = exp.get("data_range", 1.0)
@@ -531,7 +562,9 @@ def load_experiment(path: str | os.PathLike, *, full: bool = False) -> Experimen
     declared.sort(key=lambda item: (item[0] != reference, reference_of[item[0]] != item[0]))
 
     measured = list(metric_names) + ([m + MASKED_SUFFIX for m in metric_names] if mask_names else [])
-    analysis = [_analysis_entry(src, i, a, names, axis_labels, measured) for i, a in enumerate(analysis_raw)]
+    axis_levels = {label: [lv for lv, _ in levels] for label, levels in axes}
+    analysis = [_analysis_entry(src, i, a, names, axis_levels, measured) for i, a in enumerate(analysis_raw)]
+    figures = _figure_names(src, exp.get("figures", list(_DEFAULT_FIGURES)), len(analysis))
 
     variants: list[Variant] = []
     taken: set[str] = set()
@@ -563,13 +596,13 @@ def load_experiment(path: str | os.PathLike, *, full: bool = False) -> Experimen
 
     experiment = Experiment(
         name=name, question=question, source=path, scene_source=scene_source,
-        scene_base_dir=scene_base_dir, reference=reference, repeats=repeats, warmup=warmup,
+        scene_base_dir=scene_base_dir, reference=reference, timing=timing, figures=figures, answer=answer,
         metrics=tuple(metric_names), data_range=data_range, full=bool(full), full_scale=full_scale,
         analysis=tuple(analysis), variants=tuple(variants), axes=tuple(axis_labels),
         reference_per=tuple(reference_per), mask=mask_names, source_text=source_text,
     )
     for variant in experiment.variants:  # validate every scene before anything renders
-        scene = _build_scene(experiment, variant)
+        scene = build_scene(experiment, variant)
         if mask_names:
             index = {o.name: i for i, o in enumerate(scene.objects)}
             for j, mname in enumerate(mask_names):
@@ -694,8 +727,8 @@ def _compute_value(src: str, where: str, spec: dict[str, Any], source_value: Any
     return _blinn_equivalent(float(source_value), float(view), args["domain"])
 
 
-def _analysis_entry(src: str, index: int, entry: Any, variant_names: list[str], axes: Sequence[str] = (),
-                    metric_names: Sequence[str] = ()) -> dict[str, Any]:
+def _analysis_entry(src: str, index: int, entry: Any, variant_names: list[str],
+                    axes: dict[str, list[str]] | None = None, metric_names: Sequence[str] = ()) -> dict[str, Any]:
     """Validate one ``experiment.analysis`` entry into ``{"type": NAME, option: value, ...}``."""
     key = f"experiment.analysis[{index}]"
     if isinstance(entry, str):
@@ -740,8 +773,20 @@ def _analysis_entry(src: str, index: int, entry: Any, variant_names: list[str], 
                     fail(f"{option}[{j}]", v, "not a variant name")
         elif option in ("log_x", "log_y", "fit_slope") and not isinstance(value, bool):
             fail(option, value, "must be true or false")
-        elif option == "x" and value not in axes:
-            fail(option, value, f"not a grid axis; axes: {list(axes)}")
+        elif option == "x" and value not in (axes or {}):
+            fail(option, value, f"not a grid axis; axes: {list(axes or {})}")
+        elif option == "x_values" and value is not None:
+            levels = (axes or {}).get(entry.get("x"), [])
+            if not isinstance(value, dict) or not value:
+                fail(option, value, "must be a table of axis level = number")
+            for level, number in value.items():
+                if level not in levels:
+                    fail(f"{option}.{level}", number, f"not a level of axis {entry.get('x')!r}; levels: {levels[:12]}")
+                if not _is_number(number) or not math.isfinite(number):
+                    fail(f"{option}.{level}", number, "must be a finite number")
+            value = {k: float(v) for k, v in value.items()}
+        elif option == "x_label" and value is not None and (not isinstance(value, str) or not value):
+            fail(option, value, "must be a non-empty string")
         elif option == "metric" and value is not None and value not in metric_names:
             fail(option, value, f"not a measured metric; metrics: {list(metric_names)}")
         elif option == "stage" and value is not None and (not isinstance(value, str) or not value):
@@ -764,7 +809,7 @@ def _analysis_entry(src: str, index: int, entry: Any, variant_names: list[str], 
     return out
 
 
-def _build_scene(experiment: Experiment, variant: Variant):
+def build_scene(experiment: Experiment, variant: Variant):
     """Scene object of one variant; a scene ConfigError is re-issued naming the variant."""
     from raylab.config import scene_from_dict
 
@@ -783,522 +828,25 @@ def _build_scene(experiment: Experiment, variant: Variant):
                           "scene", None, str(err)) from None
 
 
-# --------------------------------------------------------------------------- provenance
-
-
-def _git_commit() -> str:
-    root = Path(raylab.__file__).resolve().parent.parent
-    try:
-        out = subprocess.run(["git", "rev-parse", "HEAD"], cwd=root, capture_output=True,
-                             text=True, timeout=10, check=False)
-    except (OSError, subprocess.SubprocessError):
-        return "unknown"
-    commit = out.stdout.strip()
-    return commit if out.returncode == 0 and re.fullmatch(r"[0-9a-f]{40}", commit) else "unknown"
-
-
-def provenance(experiment: Experiment, config_sha: str, threads: int) -> dict[str, Any]:
-    """What produced a run: commit, package versions, machine, sources.
-
-    Parameters
-    ----------
-    experiment : Experiment
-    config_sha : str
-        From :func:`config_hash`.
-    threads : int
-        Render threads.
-
-    Returns
-    -------
-    dict
-        JSON-able; ``git_commit`` is ``"unknown"`` outside a git checkout.
-    """
-    versions = {}
-    for package in PROVENANCE_PACKAGES:
-        try:
-            versions[package] = importlib.metadata.version(package)
-        except importlib.metadata.PackageNotFoundError:
-            versions[package] = "not installed"
-    versions["raylab"] = raylab.__version__
-    return {
-        "config_hash": config_sha,
-        "git_commit": _git_commit(),
-        "packages": versions,
-        "python": platform.python_version(),
-        "platform": platform.platform(),
-        "machine": {"cpu_count": os.cpu_count(), "processor": platform.processor() or platform.machine()},
-        "threads": threads,
-        "experiment_file": str(experiment.source),
-        "scene_file": experiment.scene_source,
-        "created_at": _now(),
-    }
-
-
-def _now() -> str:
-    return datetime.now(timezone.utc).isoformat(timespec="milliseconds")
-
-
-# --------------------------------------------------------------------------- running
-
-
-def _default_threads() -> int:
-    return os.cpu_count() or 1
-
-
-def _default_render(scene, *, threads=None):
-    from raylab.render import render
-
-    return render(scene, threads=threads)
-
-
-def _marker_valid(run_dir: Path, variant: Variant, config_sha: str) -> dict[str, Any] | None:
-    marker_path = run_dir / f"{variant.stem}.done.json"
-    try:
-        marker = json.loads(marker_path.read_text(encoding="utf-8"))
-    except (OSError, ValueError):
-        return None
-    if not isinstance(marker, dict):
-        return None
-    if (marker.get("config_hash") != config_sha or marker.get("variant") != variant.name
-            or marker.get("marker_version") != _MARKER_VERSION):
-        return None
-    files = marker.get("files", {})
-    if not isinstance(files, dict) or not all((run_dir / f).is_file() for f in files.values()):
-        return None
-    return marker
-
-
-def _time_renders(render_fn, scene, *, threads, warmup, repeats):
-    """Render ``warmup`` untimed + ``repeats`` timed times; image and stats of the last."""
-    for _ in range(warmup):
-        render_fn(scene, threads=threads)
-    walls, stage_samples, result = [], [], None
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        result = render_fn(scene, threads=threads)
-        walls.append(time.perf_counter() - t0)
-        stage_samples.append(dict(result.stats.get("seconds", {})))
-    stages = sorted({k for s in stage_samples for k in s})
-    stage_medians = {k: float(np.median([s[k] for s in stage_samples if k in s])) for k in stages}
-    timing = {
-        "warmup": warmup,
-        "repeats": repeats,
-        "wall_seconds": walls,
-        "wall_seconds_median": float(np.median(walls)),
-        "stage_seconds_median": stage_medians,
-        "render_calls": warmup + repeats,
-    }
-    return result, timing
-
-
-def _metric_mask(experiment, variant, object_id, reference_object_id) -> np.ndarray:
-    """Pixels where the variant or its reference sees a mask object, (H, W) bool."""
-    mine = np.isin(object_id, experiment.mask_indices[variant.name])
-    theirs = np.isin(reference_object_id, experiment.mask_indices[variant.reference])
-    mask = mine | theirs
-    if not mask.any():
-        raise ConfigError(str(experiment.source), "experiment.mask", list(experiment.mask),
-                          f"variant {variant.name!r}: no pixel of it or of its reference "
-                          f"{variant.reference!r} sees these objects")
-    return mask
-
-
-def _run_variant(experiment, variant, run_dir, config_sha, *, reference_image, reference_object_id,
-                 render_fn, threads):
-    from raylab import output
-    from raylab.report.figures import error_map_png
-
-    started = _now()
-    scene = _build_scene(experiment, variant)
-    result, timing = _time_renders(render_fn, scene, threads=threads,
-                                   warmup=experiment.warmup, repeats=experiment.repeats)
-    image = np.asarray(result.image, dtype=np.float32)
-    if image.ndim != 3 or image.shape[-1] != 3:
-        raise RuntimeError(f"variant {variant.name!r}: render returned an image of shape {image.shape}")
-    ref = image if reference_image is None else reference_image
-    if ref.shape != image.shape:
-        raise ConfigError(str(experiment.source), f"variants.{variant.name}", image.shape[:2],
-                          f"image size differs from the reference's {ref.shape[:2]}: "
-                          "variants must keep the reference's resolution")
-    object_id = getattr(result, "object_id", None)
-    if object_id is not None:
-        object_id = np.asarray(object_id, dtype=np.int32)
-        if object_id.shape != image.shape[:2]:
-            raise RuntimeError(f"variant {variant.name!r}: object_id of shape {object_id.shape} "
-                               f"for an image of {image.shape[:2]}")
-    elif experiment.mask:
-        raise RuntimeError(f"variant {variant.name!r}: experiment.mask needs the render's object_id")
-    flip_mean, flip_map = _metrics.flip(image, ref)  # the error map; FLIP is computed once
-    others = [m for m in experiment.metrics if m != "flip"]
-    computed = _metrics.compute_metrics(image, ref, others, data_range=experiment.data_range)
-    values = {m: (flip_mean if m == "flip" else computed[m]) for m in experiment.metrics}
-    masked: dict[str, float] = {}
-    mask_info: dict[str, Any] | None = None
-    if experiment.mask:
-        ref_ids = object_id if reference_object_id is None else reference_object_id
-        if ref_ids.shape != object_id.shape:
-            raise RuntimeError(f"variant {variant.name!r}: reference object_id has shape {ref_ids.shape}")
-        mask = _metric_mask(experiment, variant, object_id, ref_ids)
-        computed_m = _metrics.compute_metrics(image, ref, others, data_range=experiment.data_range, mask=mask)
-        flip_m = float(np.mean(flip_map[mask], dtype=np.float64)) if "flip" in experiment.metrics else None
-        masked = {m + MASKED_SUFFIX: (flip_m if m == "flip" else computed_m[m]) for m in experiment.metrics}
-        mask_info = {"objects": list(experiment.mask), "object_index": list(experiment.mask_indices[variant.name]),
-                     "reference_object_index": list(experiment.mask_indices[variant.reference]),
-                     "pixels": int(mask.sum()), "rule": "variant or reference sees one of the objects"}
-
-    files = {
-        "png": f"{variant.stem}.png",
-        "npy": f"{variant.stem}.npy",
-        "error_png": f"{variant.stem}.error.png",
-        "error_npy": f"{variant.stem}.error.npy",
-        "stats": f"{variant.stem}.stats.json",
-    }
-    if object_id is not None:
-        files["object_id"] = f"{variant.stem}.object_id.npy"
-    output.write_png(run_dir / files["png"], image)
-    output.write_npy(run_dir / files["npy"], image)
-    if object_id is not None:
-        output.write_npy(run_dir / files["object_id"], object_id)
-    output.write_bytes(run_dir / files["error_png"], error_map_png(flip_map, vmax=1.0))
-    output.write_npy(run_dir / files["error_npy"], flip_map.astype(np.float32))
-    stats = {
-        "variant": variant.name,
-        "is_reference": variant.reference == variant.name,
-        "reference": variant.reference,
-        "levels": variant.levels,
-        "overrides": variant.overrides,
-        "computed": variant.computed,
-        "metrics": values,
-        **({"metrics_masked": masked, "mask": mask_info} if experiment.mask else {}),
-        "error_map": {"kind": "flip", "mean": flip_mean, "vmin": 0.0, "vmax": 1.0, "colormap": "magma"},
-        "timing": timing,
-        "render": result.stats,
-    }
-    output.write_json(run_dir / files["stats"], _json_safe(stats))
-    marker = {
-        "marker_version": _MARKER_VERSION,
-        "config_hash": config_sha,
-        "variant": variant.name,
-        "files": files,
-        "render_calls": timing["render_calls"],
-        "started_at": started,
-        "finished_at": _now(),
-        "git_commit": _git_commit(),
-    }
-    output.write_json(run_dir / f"{variant.stem}.done.json", marker)  # LAST: marks completion
-    return image, object_id
-
-
-def _table_rows(experiment: Experiment, run_dir: Path) -> list[dict[str, Any]]:
-    rows = []
-    shown = sorted(experiment.variants, key=lambda v: (v.name != experiment.reference, v.order))
-    for variant in shown:
-        stats = json.loads((run_dir / f"{variant.stem}.stats.json").read_text(encoding="utf-8"))
-        timing = stats["timing"]
-        render_stats = stats.get("render", {})
-        row: dict[str, Any] = {
-            "variant": variant.name,
-            "stem": variant.stem,
-            "is_reference": variant.reference == variant.name,
-            "reference": variant.reference,
-        }
-        row.update({m: stats["metrics"][m] for m in experiment.metrics})
-        if experiment.mask:
-            row.update({m: stats["metrics_masked"][m] for m in experiment.masked_metrics})
-            row["mask_pixels"] = stats["mask"]["pixels"]
-        row["seconds_median"] = timing["wall_seconds_median"]
-        for stage, value in timing["stage_seconds_median"].items():
-            row[f"seconds.{stage}"] = value
-        for kind, count in sorted((render_stats.get("rays") or {}).items()):
-            row[f"rays.{kind}"] = count
-        row["params"] = variant.overrides
-        row["levels"] = variant.levels
-        rows.append(row)
-    return rows
-
-
-def _write_tables(run_dir: Path, experiment: Experiment, rows: list[dict[str, Any]]) -> None:
-    from raylab import output
-
-    output.write_json(run_dir / "table.json", _json_safe({
-        "experiment": experiment.name,
-        "question": experiment.question,
-        "reference": experiment.reference,
-        "metrics": list(experiment.metrics),
-        "masked_metrics": list(experiment.masked_metrics),
-        "mask": {"objects": list(experiment.mask), "rule": "variant or reference sees one of the objects",
-                 "suffix": MASKED_SUFFIX} if experiment.mask else None,
-        "lower_is_better": {m + suffix: m not in _metrics.HIGHER_IS_BETTER for m in experiment.metrics
-                            for suffix in ("", *((MASKED_SUFFIX,) if experiment.mask else ()))},
-        "axes": list(experiment.axes),
-        "reference_per": list(experiment.reference_per),
-        "rows": rows,
-    }))
-    columns: list[str] = []
-    for row in rows:
-        columns.extend(c for c in row if c not in columns and c not in ("params", "levels"))
-    param_keys: list[str] = []
-    for row in rows:
-        param_keys.extend(k for k in row["params"] if k not in param_keys)
-    buffer = io.StringIO()
-    writer = csv.writer(buffer, lineterminator="\n")
-    writer.writerow(columns + [f"level:{a}" for a in experiment.axes] + [f"param:{k}" for k in param_keys])
-    for row in rows:
-        cells = [_csv_cell(row.get(c, "")) for c in columns]
-        cells += [_csv_cell(row["levels"].get(a, "")) for a in experiment.axes]
-        cells += [_csv_cell(row["params"].get(k, "")) for k in param_keys]
-        writer.writerow(cells)
-    output.write_text(run_dir / "table.csv", buffer.getvalue())
-
-
-def _csv_cell(value: Any) -> str:
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, float):
-        return repr(value) if math.isfinite(value) else ("inf" if value > 0 else ("-inf" if value < 0 else "nan"))
-    if isinstance(value, (dict, list)):
-        return _canonical_json(value)
-    return str(value)
-
-
-def _progress(iterable, *, total, enabled, desc):
-    enabled = enabled and sys.stderr.isatty()
-    if not enabled:
-        return iterable
-    from tqdm import tqdm
-
-    return tqdm(iterable, total=total, desc=desc, unit="variant", file=sys.stderr, leave=True)
-
-
-def run_experiment(
-    path: str | os.PathLike | Experiment,
-    *,
-    results_root: str | os.PathLike = "results",
-    full: bool = False,
-    progress: bool = True,
-    threads: int | None = None,
-    report: bool = True,
-    render_fn: Callable[..., Any] | None = None,
-) -> Path:
-    """Render, time and measure every variant of an experiment; write results and report.
-
-    Parameters
-    ----------
-    path : path-like or Experiment
-        The experiment TOML (or an already loaded :class:`Experiment`).
-    results_root : path-like
-        Results go to ``results_root/<name>/<run_id>/``.
-    full : bool
-        Publication resolution: camera width/height times ``full_scale`` (ignored when
-        ``path`` is an Experiment, which was loaded with its own ``full``).
-    progress : bool
-        Show a tqdm progress bar over the variants on stderr (only if stderr is a TTY).
-    threads : int, optional
-        Render threads; default ``os.cpu_count()``. Part of the resolved config.
-    report : bool
-        Write ``report.html`` and its figures at the end.
-    render_fn : callable, optional
-        ``render_fn(scene, threads=...) -> Render``; default ``raylab.render.render``.
-
-    Returns
-    -------
-    pathlib.Path
-        The run folder.
-
-    Raises
-    ------
-    raylab.errors.ConfigError
-        A bad experiment or scene config (before anything renders).
-
-    Notes
-    -----
-    Timing of a variant: ``warmup`` untimed renders, then the median wall-clock time of
-    ``repeats`` renders (``time.perf_counter`` around the render call; scene building is
-    excluded, and the Embree scene built by the first render is reused by the next ones through
-    ``render``'s geometry cache, so with ``warmup >= 1`` the timed renders measure the frame,
-    not the BVH build) and the median of each stage of ``Render.stats["seconds"]``. The reference
-    renders first. A variant whose ``.done.json`` marker names this config's hash and
-    whose files all exist is not rendered again, so an interrupted run resumes.
-    """
-    from raylab import output
-
-    experiment = path if isinstance(path, Experiment) else load_experiment(path, full=full)
-    threads = _default_threads() if threads is None else int(threads)
-    if threads < 1:
-        raise ValueError(f"threads must be >= 1, got {threads}")
-    render_fn = _default_render if render_fn is None else render_fn
-
-    resolved = experiment.resolved(threads)
-    config_sha = config_hash(resolved)
-    run_dir = Path(results_root) / experiment.name / config_sha[:12]
-    try:
-        run_dir.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:  # a file in the way, no permission: the user's to fix, one line
-        raise UserError(f"--results {results_root}: cannot create {run_dir}: {exc.strerror}") from None
-    if not os.access(run_dir, os.W_OK | os.X_OK):
-        raise UserError(f"--results {results_root}: {run_dir} is not writable")
-
-    hash_file = run_dir / "config.sha256"
-    if hash_file.exists():
-        stored = hash_file.read_text(encoding="utf-8").strip()
-        if stored != config_sha:
-            raise RuntimeError(f"{run_dir} holds a run of another config (hash {stored}); remove it")
-    else:
-        output.write_json(run_dir / "config.resolved.json", _json_safe(resolved))
-        output.write_text(run_dir / "experiment.toml", experiment.source_text)
-        output.write_json(run_dir / "provenance.json", _json_safe(provenance(experiment, config_sha, threads)))
-        output.write_text(hash_file, config_sha + "\n")
-
-    reference_images: dict[str, np.ndarray] = {}  # references come first
-    reference_ids: dict[str, np.ndarray | None] = {}
-    bar = _progress(experiment.variants, total=len(experiment.variants), enabled=progress,
-                    desc=experiment.name)
-    for variant in bar:
-        if hasattr(bar, "set_postfix_str"):
-            bar.set_postfix_str(variant.name[:40])
-        is_reference = variant.reference == variant.name
-        if _marker_valid(run_dir, variant, config_sha) is not None:
-            if is_reference:  # reload it for the metrics of the variants measured against it
-                reference_images[variant.name] = np.load(run_dir / f"{variant.stem}.npy", allow_pickle=False)
-                ids_path = run_dir / f"{variant.stem}.object_id.npy"
-                reference_ids[variant.name] = np.load(ids_path, allow_pickle=False) if ids_path.is_file() else None
+def _figure_names(src: str, value: Any, n_analysis: int) -> tuple[str, ...]:
+    """``experiment.figures`` validated, ``analysis`` expanded to ``analysis:0``, ``analysis:1``..."""
+    if not isinstance(value, list) or not value:
+        raise ConfigError(src, "experiment.figures", value, f"must be a non-empty list of {list(FIGURES)}")
+    out: list[str] = []
+    for i, name in enumerate(value):
+        if name == "analysis":
+            expanded = [f"analysis:{j}" for j in range(n_analysis)]
+        elif isinstance(name, str) and name.startswith("analysis:") and name[9:].isdigit():
+            if int(name[9:]) >= n_analysis:
+                raise ConfigError(src, f"experiment.figures[{i}]", name,
+                                  f"experiment.analysis has {n_analysis} entries")
+            expanded = [name]
+        elif name in FIGURES:
+            expanded = [name]
         else:
-            image, object_id = _run_variant(
-                experiment, variant, run_dir, config_sha,
-                reference_image=None if is_reference else reference_images[variant.reference],
-                reference_object_id=None if is_reference else reference_ids[variant.reference],
-                render_fn=render_fn, threads=threads)
-            if is_reference:
-                reference_images[variant.name] = image
-                reference_ids[variant.name] = object_id
-
-    _write_tables(run_dir, experiment, _table_rows(experiment, run_dir))
-    if report:
-        from raylab.report import write_report
-
-        write_report(run_dir)
-    return run_dir
-
-
-def run_suite(paths: Iterable[str | os.PathLike], **kwargs: Any) -> list[Path]:
-    """Run several experiments; every config is validated before the first render.
-
-    Parameters
-    ----------
-    paths : iterable of path-like
-        Experiment TOML files.
-    **kwargs
-        As for :func:`run_experiment` (``full`` applies to loading).
-
-    Returns
-    -------
-    list of pathlib.Path
-        The run folders, in the order of ``paths``.
-    """
-    full = kwargs.pop("full", False)
-    experiments = [load_experiment(p, full=full) for p in paths]
-    names = [e.name for e in experiments]
-    for i, name in enumerate(names):
-        if names.index(name) != i:
-            raise ConfigError(str(experiments[i].source), "experiment.name", name,
-                              f"the same experiment name is used by {experiments[names.index(name)].source}")
-    return [run_experiment(e, **kwargs) for e in experiments]
-
-
-def default_experiment_paths() -> list[Path]:
-    """The default suite: ``configs/experiments/*.toml`` under the current directory, else beside the package."""
-    for root in (Path.cwd(), Path(raylab.__file__).resolve().parent.parent):
-        found = sorted((root / "configs" / "experiments").glob("*.toml"))
-        if found:
-            return found
-    return []
-
-
-# --------------------------------------------------------------------------- CLI glue
-
-
-def add_run_arguments(parser: argparse.ArgumentParser) -> None:
-    """Add the options of ``raylab run`` to ``parser``."""
-    parser.add_argument("experiments", nargs="*", metavar="EXPERIMENT.toml",
-                        help="experiment configs to run (default: every configs/experiments/*.toml)")
-    parser.add_argument("--full", action="store_true",
-                        help="publication resolution: camera width and height times the experiment's full_scale")
-    parser.add_argument("--results", default="results", metavar="DIR",
-                        help="results root; each run goes to DIR/<experiment>/<run_id>/ (default: results)")
-    from raylab.cli import int_at_least
-
-    parser.add_argument("--threads", type=int_at_least(1), default=None, metavar="N",
-                        help="render threads (default: number of cores)")
-    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
-    parser.add_argument("--no-report", action="store_true", help="do not write report.html at the end")
-
-
-def run_command(args: argparse.Namespace) -> int:
-    """``raylab run``: run the experiments and print where each report is.
-
-    Parameters
-    ----------
-    args : argparse.Namespace
-        From a parser set up by :func:`add_run_arguments`.
-
-    Returns
-    -------
-    int
-        Exit status: 0, or 2 when no experiment is given and none is found.
-
-    Raises
-    ------
-    raylab.errors.ConfigError
-        Propagated: the CLI prints its one line and exits 2.
-    """
-    paths = [Path(p) for p in args.experiments] or default_experiment_paths()
-    if not paths:
-        print("raylab run: no experiment given and no configs/experiments/*.toml found", file=sys.stderr)
-        return 2
-    t0 = time.perf_counter()
-    run_dirs = run_suite(paths, results_root=args.results, full=args.full, progress=not args.no_progress,
-                         threads=args.threads, report=not args.no_report)
-    for run_dir in run_dirs:
-        target = run_dir / "report.html" if not args.no_report else run_dir / "table.csv"
-        print(f"{run_dir.parent.name}: {target}")
-    if len(run_dirs) > 1 and not args.no_report:
-        from raylab.report import write_index
-
-        print(f"index: {write_index(Path(args.results), run_dirs)}")
-    print(f"{len(run_dirs)} experiment(s) in {time.perf_counter() - t0:.1f} s")
-    return 0
-
-
-def add_report_arguments(parser: argparse.ArgumentParser) -> None:
-    """Add the options of ``raylab report`` to ``parser``."""
-    parser.add_argument("results_dir", metavar="RESULTS_DIR",
-                        help="a run folder, or a folder holding run folders (one report each, plus an index)")
-
-
-def report_command(args: argparse.Namespace) -> int:
-    """``raylab report``: (re)write the report of every run under RESULTS_DIR.
-
-    Parameters
-    ----------
-    args : argparse.Namespace
-        From a parser set up by :func:`add_report_arguments`.
-
-    Returns
-    -------
-    int
-        Exit status: 0, or 2 when RESULTS_DIR holds no run folder. With several runs an
-        ``index.html`` linking their reports is written in RESULTS_DIR.
-    """
-    from raylab.report import find_runs, write_index, write_report
-
-    root = Path(args.results_dir)
-    runs = find_runs(root)
-    if not runs:
-        print(f"raylab report: no run folder (with config.resolved.json and table.json) under {root}",
-              file=sys.stderr)
-        return 2
-    for run_dir in runs:
-        print(write_report(run_dir))
-    if len(runs) > 1:
-        print(f"index: {write_index(root, runs)}")
-    return 0
+            raise ConfigError(src, f"experiment.figures[{i}]", name, f"unknown figure; known: {list(FIGURES)}")
+        for e in expanded:
+            if e in out:
+                raise ConfigError(src, f"experiment.figures[{i}]", name, "names a figure twice")
+            out.append(e)
+    return tuple(out)

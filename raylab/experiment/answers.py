@@ -1,0 +1,251 @@
+"""The stated answer of an experiment: one or two sentences with numbers, from its own table.
+
+An experiment names its answer function (``experiment.answer``); the function reads the
+finished ``table.json`` contents (rows, groups, fronts, the analysis entries) and nothing
+else, so the sentence always says what this run measured. Comparisons stay within one
+reference group. A function that finds the table lacking what it needs (a variant removed from
+the config) says so in the sentence instead of guessing.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import Any
+
+__all__ = ["ANSWERS", "state_answer"]
+
+
+def _num(value: Any) -> float:
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        return math.nan
+
+
+def _g(x: float) -> str:
+    return "n/a" if not math.isfinite(x) else f"{x:.3g}"
+
+
+def _ms(seconds: float) -> str:
+    return f"{1e3 * seconds:.3g} ms"
+
+
+def _find(table, **levels) -> dict[str, Any] | None:
+    for row in table["rows"]:
+        if all(str(row["levels"].get(k)) == str(v) for k, v in levels.items()):
+            return row
+    return None
+
+
+def _levels(table, axis) -> list[str]:
+    seen: list[str] = []
+    for row in table["rows"]:
+        level = row["levels"].get(axis)
+        if level is not None and level not in seen:
+            seen.append(level)
+    return seen
+
+
+def _numeric_levels(table, axis) -> list[str]:
+    return sorted(_levels(table, axis), key=_num)
+
+
+def _err(table, row) -> float:
+    return _num(row[table["error_metric"]]) if row is not None and table.get("error_metric") else math.nan
+
+
+def _cost_text(row, ref, ref_label: str) -> str:
+    """``"takes 1.4x the time of REF"``, or ``"costs the same as REF within noise"`` when the
+    two time intervals overlap."""
+    if row is None or ref is None:
+        return f"cannot be compared with {ref_label} (missing from the table)"
+    if ref["variant"] in row.get("same_cost_as", []):
+        return f"costs the same as {ref_label} within noise"
+    return f"takes {_num(row['seconds_median']) / _num(ref['seconds_median']):.2g}x the time of {ref_label}"
+
+
+def generic(table: dict[str, Any]) -> str:
+    """Per reference group (at most three): the lowest-error variant and the fastest one on the front."""
+    err = table.get("error_metric")
+    if not err:
+        return "No lower-is-better metric was measured, so no trade-off can be stated."
+    rows = {r["variant"]: r for r in table["rows"]}
+    parts = []
+    for group in table["groups"][:3]:
+        others = [rows[n] for n in group["variants"] if n != group["reference"]]
+        if not others:
+            continue
+        best = min(others, key=lambda r: _num(r[err]))
+        front = [rows[n] for n in group["front"] if n != group["reference"]]
+        fastest = min(front, key=lambda r: _num(r["seconds_median"])) if front else None
+        text = (f"against {group['reference']}, {best['variant']} comes closest ({err} {_g(_num(best[err]))}, "
+                f"{_ms(_num(best['seconds_median']))})")
+        if fastest is not None and fastest is not best:
+            text += f" and {fastest['variant']} is the fastest on the front ({err} {_g(_num(fastest[err]))})"
+        parts.append(text)
+    if not parts:
+        return "Only references were rendered: nothing to compare."
+    return "; ".join(parts)[0].upper() + "; ".join(parts)[1:] + "."
+
+
+def shading(table: dict[str, Any]) -> str:
+    """Error of flat, Gouraud and Phong shading against exact normals at the finest and a coarse mesh."""
+    err = table["error_metric"]
+    subs = [s for s in _numeric_levels(table, "subdivisions")]
+    if not subs:
+        return generic(table)
+    fine, coarse = subs[-1], subs[min(2, len(subs) - 1)]
+    modes = [m for m in ("phong", "gouraud", "flat") if _find(table, shading=m, subdivisions=fine)]
+    ref = next(r for r in table["rows"] if r["is_reference"])
+    at = lambda s: ", ".join(f"{m} {_g(_err(table, _find(table, shading=m, subdivisions=s)))}" for m in modes)  # noqa: E731
+    phong_fine = _find(table, shading="phong", subdivisions=fine)
+    return (f"Against exact sphere normals ({err}), at subdivision {fine}: {at(fine)}; at subdivision {coarse}: "
+            f"{at(coarse)}. Phong shading at subdivision {fine} {_cost_text(phong_fine, ref, 'the exact reference')}.")
+
+
+def specular(table: dict[str, Any]) -> str:
+    """Blinn-Phong against Phong with the same and with the fitted exponent, per exponent."""
+    err = table["error_metric"]
+    same, fitted, ratios = [], [], []
+    for n in _numeric_levels(table, "shininess"):
+        b = _find(table, shininess=n, model="blinn-phong")
+        f = _find(table, shininess=n, model="blinn-fitted")
+        if b is not None:
+            same.append(_err(table, b))
+        if f is not None:
+            fitted.append(_err(table, f))
+            value = next((v for k, v in f["params"].items() if k.endswith("shininess")), None)
+            ratios.append(_num(value) / _num(n))
+    if not same:
+        return generic(table)
+    levels = _numeric_levels(table, "shininess")
+    text = (f"With the same exponent n = {levels[0]}..{levels[-1]}, Blinn-Phong is {err} {_g(min(same))} to "
+            f"{_g(max(same))} from Phong")
+    if fitted:
+        text += (f"; with the fitted exponent (n' = {_g(min(ratios))} to {_g(max(ratios))} n), {_g(min(fitted))} "
+                 f"to {_g(max(fitted))}")
+    return text + "."
+
+
+def spot(table: dict[str, Any]) -> str:
+    """How far OpenGL's spot is from the course's cone, per cutoff; the half-intensity angles."""
+    parts = []
+    for cutoff in _numeric_levels(table, "spot_cutoff_deg"):
+        diffs = [_num(r.get("max_abs")) for r in table["rows"]
+                 if r["levels"].get("spot_cutoff_deg") == cutoff and not r["is_reference"]]
+        if diffs:
+            parts.append(f"cutoff {cutoff} deg: {_g(max(diffs))}")
+    exps = _numeric_levels(table, "spot_exponent")
+    half = ", ".join(f"{math.degrees(math.acos(0.5 ** (1.0 / _num(c)))):.3g} deg (c = {c})" for c in exps if _num(c) > 0)
+    return (f"Largest per-pixel difference between OpenGL's spot and the course's cone, over exponents "
+            f"{', '.join(exps)}: {'; '.join(parts) or 'n/a'}. The spot's half-intensity angle acos(2^(-1/c)) is "
+            f"{half}.")
+
+
+def attenuation(table: dict[str, Any]) -> str:
+    """The attenuation models ranked by their error against the reference falloff."""
+    err = table["error_metric"]
+    ref = next(r for r in table["rows"] if r["is_reference"])
+    others = sorted((r for r in table["rows"] if not r["is_reference"] and r["group"] == ref["variant"]),
+                    key=lambda r: _err(table, r))
+    if not others:
+        return generic(table)
+    ranked = ", ".join(f"{r['levels'].get('attenuation', r['variant'])} ({_g(_err(table, r))})" for r in others)
+    return f"Against {ref['levels'].get('attenuation', ref['variant'])}, closest first by {err}: {ranked}."
+
+
+def viewer(table: dict[str, Any]) -> str:
+    """The infinite viewer's and the directional light's error at the nearest and farthest distance."""
+    err = table["error_metric"]
+    ds = _numeric_levels(table, "distance")
+    if len(ds) < 2:
+        return generic(table)
+    near, far = ds[0], ds[-1]
+    v = lambda d, **kw: _err(table, _find(table, distance=d, **kw))  # noqa: E731
+    both_far = _find(table, distance=far, viewer="infinite", light="directional")
+    ref_far = _find(table, distance=far, viewer="local", light="point")
+    return (f"The infinite viewer's {err} falls from {_g(v(near, viewer='infinite', light='point'))} at distance "
+            f"{near} to {_g(v(far, viewer='infinite', light='point'))} at {far}; the directional light's from "
+            f"{_g(v(near, viewer='local', light='directional'))} to {_g(v(far, viewer='local', light='directional'))}. "
+            f"With both at distance {far}, the frame {_cost_text(both_far, ref_far, 'the local viewer and point light')}.")
+
+
+def sweeps(table: dict[str, Any]) -> str:
+    """For each swept quantity (``sweep`` analyses with ``x_values``): the error at its two ends."""
+    parts = []
+    for entry in table.get("analysis", []):
+        if entry.get("type") != "sweep" or not entry.get("x_values"):
+            continue
+        metric = entry.get("metric") or table["error_metric"]
+        xs = sorted(entry["x_values"].items(), key=lambda kv: kv[1])
+        lo, hi = xs[0], xs[-1]
+        axis = entry["x"]
+        for row in table["rows"]:
+            if row["is_reference"] or row["levels"].get(axis) != lo[0]:
+                continue
+            others = {a: lv for a, lv in row["levels"].items() if a != axis}
+            end = _find(table, **{axis: hi[0]}, **others)
+            if end is None:
+                continue
+            label = ",".join(f"{v}" for v in others.values()) or row["variant"]
+            parts.append(f"{label}'s {metric} goes from {_g(_num(row[metric]))} to {_g(_num(end[metric]))} as "
+                         f"{entry.get('x_label') or axis} goes from {lo[1]:g} to {hi[1]:g}")
+    if not parts:
+        return generic(table)
+    refs = {r["variant"] for r in table["rows"] if r["is_reference"]}
+    return f"Against the references ({len(refs)} of them): " + "; ".join(parts) + "."
+
+
+def sampling(table: dict[str, Any]) -> str:
+    """The error at the fewest and most samples per pixel, its log-log slope, and the cost."""
+    err = table["error_metric"]
+    ref = next(r for r in table["rows"] if r["is_reference"])
+    spp = [s for s in _numeric_levels(table, "spp")]
+    if len(spp) < 2:
+        return generic(table)
+    rows = [_find(table, spp=s) for s in spp]
+    xs = [math.log(_num(s)) for s in spp]
+    ys = [math.log(_err(table, r)) if _err(table, r) > 0 else math.nan for r in rows]
+    ok = [(x, y) for x, y in zip(xs, ys) if math.isfinite(y)]
+    slope = math.nan
+    if len(ok) >= 2:
+        mx = sum(x for x, _ in ok) / len(ok)
+        my = sum(y for _, y in ok) / len(ok)
+        slope = sum((x - mx) * (y - my) for x, y in ok) / sum((x - mx) ** 2 for x, _ in ok)
+    cost = _num(rows[-1]["seconds_median"]) / _num(rows[0]["seconds_median"])
+    return (f"Against {ref['variant']}, {err} falls from {_g(_err(table, rows[0]))} at {spp[0]} spp to "
+            f"{_g(_err(table, rows[-1]))} at {spp[-1]} spp, a log-log slope of {_g(slope)}; {spp[-1]} spp takes "
+            f"{_g(cost)}x the time of {spp[0]} spp.")
+
+
+def precision(table: dict[str, Any]) -> str:
+    """float32 against float64 shading near the origin and far from it, and the cost."""
+    parts = []
+    for position in _levels(table, "position"):
+        f32 = _find(table, position=position, precision="float32")
+        f64 = _find(table, position=position, precision="float64")
+        if f32 is None or f64 is None:
+            continue
+        parts.append(f"{position}, max |difference| {_g(_num(f32.get('max_abs')))}, and float32 "
+                     f"{_cost_text(f32, f64, 'float64')}")
+    return ("float32 shading against float64: " + "; ".join(parts) + ".") if parts else generic(table)
+
+
+#: ``experiment.answer`` name -> function(table) -> sentence.
+ANSWERS: dict[str, Callable[[dict[str, Any]], str]] = {
+    "generic": generic,
+    "shading": shading,
+    "specular": specular,
+    "spot": spot,
+    "attenuation": attenuation,
+    "viewer": viewer,
+    "sweeps": sweeps,
+    "sampling": sampling,
+    "precision": precision,
+}
+
+
+def state_answer(name: str | None, table: dict[str, Any]) -> str:
+    """The sentence of answer function ``name`` (None: :func:`generic`) for a finished table."""
+    return ANSWERS[name or "generic"](table)
