@@ -27,6 +27,13 @@ def _g(x: float) -> str:
     return "n/a" if not math.isfinite(x) else f"{x:.3g}"
 
 
+def _change(a: float, b: float) -> str:
+    """``"grows from a to b"``, ``"falls from a to b"`` or ``"stays at a"`` (as printed)."""
+    if _g(a) == _g(b):
+        return f"stays at {_g(a)}"
+    return f"{'grows' if b > a else 'falls'} from {_g(a)} to {_g(b)}"
+
+
 def _ms(seconds: float) -> str:
     return f"{1e3 * seconds:.3g} ms"
 
@@ -165,9 +172,9 @@ def viewer(table: dict[str, Any]) -> str:
     v = lambda d, **kw: _err(table, _find(table, distance=d, **kw))  # noqa: E731
     both_far = _find(table, distance=far, viewer="infinite", light="directional")
     ref_far = _find(table, distance=far, viewer="local", light="point")
-    return (f"The infinite viewer's {err} falls from {_g(v(near, viewer='infinite', light='point'))} at distance "
-            f"{near} to {_g(v(far, viewer='infinite', light='point'))} at {far}; the directional light's from "
-            f"{_g(v(near, viewer='local', light='directional'))} to {_g(v(far, viewer='local', light='directional'))}. "
+    return (f"From distance {near} to {far}, the infinite viewer's {err} "
+            f"{_change(v(near, viewer='infinite', light='point'), v(far, viewer='infinite', light='point'))} and the "
+            f"directional light's {_change(v(near, viewer='local', light='directional'), v(far, viewer='local', light='directional'))}. "
             f"With both at distance {far}, the frame {_cost_text(both_far, ref_far, 'the local viewer and point light')}.")
 
 
@@ -189,12 +196,11 @@ def sweeps(table: dict[str, Any]) -> str:
             if end is None:
                 continue
             label = ",".join(f"{v}" for v in others.values()) or row["variant"]
-            parts.append(f"{label}'s {metric} goes from {_g(_num(row[metric]))} to {_g(_num(end[metric]))} as "
+            parts.append(f"{label}'s {metric} {_change(_num(row[metric]), _num(end[metric]))} as "
                          f"{entry.get('x_label') or axis} goes from {lo[1]:g} to {hi[1]:g}")
     if not parts:
         return generic(table)
-    refs = {r["variant"] for r in table["rows"] if r["is_reference"]}
-    return f"Against the references ({len(refs)} of them): " + "; ".join(parts) + "."
+    return "Each against its own reference: " + "; ".join(parts) + "."
 
 
 def sampling(table: dict[str, Any]) -> str:
@@ -214,8 +220,9 @@ def sampling(table: dict[str, Any]) -> str:
         my = sum(y for _, y in ok) / len(ok)
         slope = sum((x - mx) * (y - my) for x, y in ok) / sum((x - mx) ** 2 for x, _ in ok)
     cost = _num(rows[-1]["seconds_median"]) / _num(rows[0]["seconds_median"])
-    return (f"Against {ref['variant']}, {err} falls from {_g(_err(table, rows[0]))} at {spp[0]} spp to "
-            f"{_g(_err(table, rows[-1]))} at {spp[-1]} spp, a log-log slope of {_g(slope)}; {spp[-1]} spp takes "
+    change = _change(_err(table, rows[0]), _err(table, rows[-1])).replace(" to ", f" at {spp[0]} spp to ", 1)
+    return (f"Against {ref['variant']}, {err} {change} at {spp[-1]} spp, a log-log slope of {_g(slope)}; "
+            f"{spp[-1]} spp takes "
             f"{_g(cost)}x the time of {spp[0]} spp.")
 
 
