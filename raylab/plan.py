@@ -41,6 +41,27 @@ class Plan:
     def as_dict(self) -> dict:
         return asdict(self)
 
+    def summary(self) -> str:
+        """The plan in one line, for a table cell, e.g. ``"2 lights; diffuse+specular; spot 1/2;
+        shadows 2/2; transmission none"``: the lights (and how many are off), the light terms
+        evaluated by some light, then how many of the lights on evaluate the spot factor and cast
+        shadow rays, then the transmission pass (mode, transparent objects, bounces) or none."""
+        on = [lp for lp in self.lights if lp.enabled]
+        lights = f"{len(self.lights)} light{'' if len(self.lights) == 1 else 's'}"
+        if len(on) < len(self.lights):
+            lights += f" ({len(self.lights) - len(on)} off)"
+        terms = [t for t, attr in (("ambient", "ambient"), ("diffuse", "direct"), ("specular", "specular"))
+                 if any(getattr(lp, attr) for lp in on)]
+        if self.transmission is None:
+            transmission = "transmission none"
+        else:
+            count = len(self.transparent_objects)
+            transmission = (f"transmission {self.transmission} ({count} object{'' if count == 1 else 's'}, "
+                            f"depth {self.max_depth})")
+        return "; ".join([lights, "+".join(terms) or "no light terms",
+                          f"spot {sum(lp.spot for lp in on)}/{len(on)}",
+                          f"shadows {sum(lp.shadows for lp in on)}/{len(on)}", transmission])
+
     def explain(self) -> str:
         """Human-readable summary, one decision per line (``raylab render --explain``)."""
         lines = []

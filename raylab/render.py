@@ -25,18 +25,17 @@ from __future__ import annotations
 
 import copy
 import itertools
-import math
 import threading
 import time
 from concurrent.futures import ThreadPoolExecutor
-from contextlib import contextmanager
+from contextlib import ExitStack, contextmanager
 from dataclasses import dataclass, field, replace
 
 import numba
 import numpy as np
 
 from raylab import _geometry_kernels as kernels
-from raylab import vectors
+from raylab import _kernel_load, vectors
 from raylab.plan import make_plan
 from raylab.scene.camera import camera_rays
 from raylab.scene_geometry import (  # SceneGeometry and clear_geometry_cache are re-exported
@@ -51,7 +50,13 @@ from raylab.scene.geometry import Sphere
 from raylab.shading.interpolation import NEWTON_ITERATIONS, exact_surface_points
 from raylab.trace import OFFSET_GAMMA, error_bound, offset_origins
 
-__all__ = ["Render", "SceneGeometry", "clear_geometry_cache", "render", "resolve_lights"]
+__all__ = ["Render", "SceneGeometry", "clear_geometry_cache", "count_nonfinite_pixels", "render", "resolve_lights"]
+
+_kernel_load.install()  # numba compiler time is measured from here on (see _Timer)
+
+#: The stage numba's one-time costs are booked to (``raylab._kernel_load``): loading or compiling a
+#: kernel signature the process has not used yet, starting numba's thread pool.
+KERNEL_LOAD = "kernel_load"
 
 #: Bands per worker thread when the band height is automatic: enough to even out bands that
 #: see more of the scene than others (measured on scene (a) at 512x512: 2 -> 1.4-1.7x two
@@ -94,7 +99,26 @@ class Render:
 
     ``image`` is (H, W, 3) float32 linear RGB; ``depth`` (H, W) is the primary hit distance
     of each pixel's first sample (inf on a miss); ``object_id`` (H, W) its object index (−1 on a
-    miss); ``stats`` is a JSON-serialisable dict (rays per kind, hits, seconds per stage, plan).
+    miss); ``stats`` is a JSON-serialisable dict (rays per kind, hits, lights, plan), and:
+
+    - ``seconds``: wall-clock seconds per stage on the frame's critical path, ``other`` and
+      ``total`` included, so that the stages add up to ``total`` (a report's stage bars must add
+      up to the frame they show). The calling thread's stages outside the bands (``setup``: frame
+      set-up and the BVH build), plus the bands' stages: all of them where bands run one after the
+      other, those of the worker that finished last where they run in parallel (that worker ends
+      the band phase). ``kernel_load``: numba's one-time costs (a kernel signature loaded from its
+      cache or compiled for the first time in the process, its thread pool started), taken out of
+      whichever stage they fell in; always present, 0.0 on a warm frame. ``other`` = ``total`` −
+      the stages: time between stages (hand-offs, buffer copies, statistics).
+    - ``thread_seconds``: the same stages (no ``other``, no ``total``) summed over every thread
+      that ran them: CPU-side thread-seconds, more than ``total`` when bands run in parallel.
+    - ``stability``: counted, never assumed. ``nonfinite_pixels``: pixels with a NaN or infinite
+      channel (a frame with any raises, so 0 in a returned Render); ``depth_limit_fallbacks``:
+      transmitted rays (one per sample, and per channel path through dispersive glass) stopped by
+      ``render.max_depth``, the background standing in for what lies behind;
+      ``total_internal_reflections``: refraction events (Snell, Fresnel) that were total internal
+      reflection.
+    - ``plan_summary``: the plan in one line (``Plan.summary``).
     """
 
     image: np.ndarray
@@ -150,38 +174,56 @@ class _Object:
 
 
 class _Timer:
-    """Exclusive seconds per stage: time spent in a nested stage is not counted in the outer one."""
+    """Exclusive seconds per stage on one thread: time spent in a nested stage is not counted in the
+    outer one, and time spent in numba's compiler (``_kernel_load.compiler_seconds``) is booked to
+    ``KERNEL_LOAD``, whether it falls in a stage or between stages, never to the stage around it.
+    Time between stages is not booked (the frame's "other"). One timer per thread: the compiler
+    clock it reads is the calling thread's."""
 
     def __init__(self):
         self.seconds: dict[str, float] = {}
-        self._stack: list[list] = []  # [stage, running since]
+        self._stack: list[str] = []
+        self._since = time.perf_counter()  # the last mark
+        self._compiler = _kernel_load.compiler_seconds()
 
-    def _charge(self, entry, now):
-        self.seconds[entry[0]] = self.seconds.get(entry[0], 0.0) + now - entry[1]
+    def _mark(self):
+        """Book the time since the last mark: numba's compiler seconds to KERNEL_LOAD, the rest to
+        the running stage (none between stages)."""
+        now, compiler = time.perf_counter(), _kernel_load.compiler_seconds()
+        loading = compiler - self._compiler
+        if self._stack:
+            self.seconds[self._stack[-1]] = self.seconds.get(self._stack[-1], 0.0) + (now - self._since - loading)
+        if loading:
+            self.seconds[KERNEL_LOAD] = self.seconds.get(KERNEL_LOAD, 0.0) + loading
+        self._since, self._compiler = now, compiler
 
     @contextmanager
     def __call__(self, stage):
-        now = time.perf_counter()
-        if self._stack:
-            self._charge(self._stack[-1], now)
-        entry = [stage, now]
-        self._stack.append(entry)
+        self._mark()
+        self._stack.append(stage)
         try:
             yield
         finally:
-            now = time.perf_counter()
+            self._mark()
             self._stack.pop()
-            self._charge(entry, now)
-            if self._stack:
-                self._stack[-1][1] = now
+
+    @contextmanager
+    def lent(self):
+        """Other timers time this thread meanwhile (the band contexts): what they book is not
+        booked here again."""
+        self._mark()
+        try:
+            yield
+        finally:
+            self._since, self._compiler = time.perf_counter(), _kernel_load.compiler_seconds()
 
 
 class _Frame:
     """Everything one render needs, in world space, plus its counters."""
 
-    def __init__(self, scene, geometry, record_rays=None):
+    def __init__(self, scene, geometry, record_rays=None, timer=None):
         self.scene = scene
-        self.timer = _Timer()
+        self.timer = timer or _Timer()  # the calling thread's
         self.plan = make_plan(scene)
         self.dtype = np.float32 if scene.render.precision == "float32" else np.float64
         with self.timer("setup"):
@@ -230,27 +272,32 @@ class _Frame:
             self.lit_hits = [0] * len(self.lights)
             self.shadow_tested = [0] * len(self.lights)
             self.hits = 0
+            self.depth_limit_fallbacks = 0  # transmitted rays stopped by max_depth (background instead)
+            self.total_internal_reflections = 0  # refraction events (Snell, Fresnel) that were TIR
             self.ray_threads = None  # threads per ray batch (None: the tracer's)
             self.cache_lock = threading.Lock()
 
-    def for_band(self) -> "_Frame":
-        """A view of this frame for one band run on a worker thread: own timer and counters,
-        one ray-casting thread per batch (the bands themselves run in parallel)."""
+    def for_band(self, ray_threads=1) -> "_Frame":
+        """A view of this frame for bands run on the calling thread: own timer (that thread's) and
+        counters; ``ray_threads`` per ray batch (1: the bands themselves run in parallel; None:
+        the tracer's)."""
         band = copy.copy(self)
         band.timer = _Timer()
         band.lit_hits = [0] * len(self.lights)
         band.shadow_tested = [0] * len(self.lights)
-        band.hits = 0
-        band.ray_threads = 1
+        band.hits = band.depth_limit_fallbacks = band.total_internal_reflections = 0
+        band.ray_threads = ray_threads
         return band
 
     def merge(self, band: "_Frame") -> None:
-        """Add a band's counters and stage seconds (thread-seconds) into this frame."""
+        """Add a band context's counters and stage seconds (thread-seconds) into this frame."""
         for stage, seconds in band.timer.seconds.items():
             self.timer.seconds[stage] = self.timer.seconds.get(stage, 0.0) + seconds
         self.lit_hits = [a + b for a, b in zip(self.lit_hits, band.lit_hits)]
         self.shadow_tested = [a + b for a, b in zip(self.shadow_tested, band.shadow_tested)]
         self.hits += band.hits
+        self.depth_limit_fallbacks += band.depth_limit_fallbacks
+        self.total_internal_reflections += band.total_internal_reflections
 
     def _gl_material(self, material):
         gl = material.to_gl()
@@ -688,6 +735,7 @@ def _radiance(frame, directions, hits, depth, channel=None, media=None, out=None
         return out
     if depth >= frame.plan.max_depth:
         behind = np.broadcast_to(frame.background, (through.size, 3))  # documented fallback
+        frame.depth_limit_fallbacks += through.size
     else:
         with frame.timer("transmission"):
             from raylab.transmission import transmitted
@@ -701,6 +749,23 @@ def _radiance(frame, directions, hits, depth, channel=None, media=None, out=None
 # ---------------------------------------------------------------------------------------
 # Entry point
 # ---------------------------------------------------------------------------------------
+def count_nonfinite_pixels(image) -> int:
+    """Pixels of ``image`` (..., channels) with a NaN or infinite channel, counted exactly (one
+    pass to see whether any value is non-finite; the per-pixel count only then)."""
+    image = np.asarray(image)
+    finite = np.isfinite(image)
+    if finite.all():
+        return 0
+    return int(np.count_nonzero(~finite.all(axis=-1)))
+
+
+def _stage_order(seconds):
+    """Stage seconds with ``KERNEL_LOAD`` last and always present (0.0 when nothing was loaded)."""
+    out = {stage: value for stage, value in seconds.items() if stage != KERNEL_LOAD}
+    out[KERNEL_LOAD] = seconds.get(KERNEL_LOAD, 0.0)
+    return out
+
+
 def render(scene, *, threads=None, backend=None, geometry=None, record_rays=None, keep_tracer=False) -> Render:
     """Render ``scene`` (a :class:`raylab.config.Scene`) and return a :class:`Render`.
 
@@ -714,10 +779,14 @@ def render(scene, *, threads=None, backend=None, geometry=None, record_rays=None
     ``stats["geometry"]`` says whether it was built or reused, and the build seconds.
     """
     start = time.perf_counter()
+    timer = _Timer()  # this thread's stages, from the frame's start
     if KEEP_FREED_MEMORY:
         from raylab._memory import keep_freed_memory
 
         keep_freed_memory()
+    if not _kernel_load.threads_started():
+        with timer(KERNEL_LOAD):
+            _kernel_load.start_threads()
     options = scene.render
     threads = threads or options.threads or None
     numba.set_num_threads(min(threads or numba.config.NUMBA_NUM_THREADS, numba.config.NUMBA_NUM_THREADS))
@@ -725,13 +794,19 @@ def render(scene, *, threads=None, backend=None, geometry=None, record_rays=None
     if geometry is not None:
         if geometry.key != _geometry_key(scene):
             raise ValueError("render(geometry=...) was built for other objects or transforms")
-        return _render(scene, geometry, start, "given", 0.0, record_rays, keep_tracer)
+        return _render(scene, geometry, timer, start, "given", 0.0, record_rays, keep_tracer)
+    building = time.perf_counter()
     if keep_tracer:  # the caller closes a kept tracer: never a cached one
-        geometry = SceneGeometry(scene, threads=threads, backend=backend)
-        return _render(scene, geometry, start, "built", time.perf_counter() - start, record_rays, keep_tracer)
-    with _borrowed_geometry(scene, threads, backend) as (geometry, cached):
-        build_seconds = 0.0 if cached else time.perf_counter() - start
-        return _render(scene, geometry, start, "cached" if cached else "built", build_seconds, record_rays, False)
+        with timer("setup"):
+            geometry = SceneGeometry(scene, threads=threads, backend=backend)
+        return _render(scene, geometry, timer, start, "built", time.perf_counter() - building, record_rays,
+                       keep_tracer)
+    with ExitStack() as borrowed:
+        with timer("setup"):  # the BVH build, or the geometry cache's look-up
+            geometry, cached = borrowed.enter_context(_borrowed_geometry(scene, threads, backend))
+        build_seconds = 0.0 if cached else time.perf_counter() - building
+        return _render(scene, geometry, timer, start, "cached" if cached else "built", build_seconds, record_rays,
+                       False)
 
 
 _band_pools: dict = {}
@@ -747,11 +822,11 @@ def _band_pool(workers):
         return _band_pools[workers]
 
 
-def _render(scene, geometry, start, source, build_seconds, record_rays, keep_tracer) -> Render:
-    """:func:`render` once the geometry is chosen (``source``: built, cached or given)."""
+def _render(scene, geometry, timer, start, source, build_seconds, record_rays, keep_tracer) -> Render:
+    """:func:`render` once the geometry is chosen (``source``: built, cached or given); ``timer``:
+    the calling thread's, running since ``start`` (the build is in its "setup")."""
     options = scene.render
-    frame = _Frame(scene, geometry, record_rays)
-    frame.timer.seconds["setup"] = frame.timer.seconds.get("setup", 0.0) + build_seconds
+    frame = _Frame(scene, geometry, record_rays, timer)
     cam = scene.camera
     image = np.zeros((cam.height, cam.width, 3), dtype=np.float32)
     depth = np.full((cam.height, cam.width), np.inf, dtype=np.float32)
@@ -784,45 +859,55 @@ def _render(scene, geometry, start, source, build_seconds, record_rays, keep_tra
 
     small = workers > 1 and not options.band_rows and cam.width * cam.height * cam.spp < MIN_BAND_RAYS * workers
     band_workers = 1 if (small or len(bands) == 1) else workers
-    if small:  # too small to share: the kernels' and the packets' thread launches cost more than they save
-        threads_before = numba.get_num_threads()
-        numba.set_num_threads(1)
-        try:
-            for rows in bands:
-                frame.merge(run(rows, frame.for_band()))
-        finally:
-            numba.set_num_threads(threads_before)
-    elif workers == 1 or len(bands) == 1:
-        for rows in bands:
-            run(rows, frame)
-    else:  # bands in parallel; numpy and the kernels release the GIL, Embree runs per band
-        tasks = itertools.count()  # next() is atomic under the GIL
-
-        def work():
-            """Bands pulled in turn, on one kernel thread (thread-local), into one band context;
-            the calling thread is a worker too (one submit per other worker, not one per band)."""
+    with frame.timer.lent():  # the band contexts time this thread meanwhile
+        if small:  # too small to share: the kernels' and the packets' thread launches cost more than they save
             threads_before = numba.get_num_threads()
             numba.set_num_threads(1)
-            ctx = frame.for_band()
             try:
-                for k in tasks:
-                    if k >= len(bands):
-                        break
-                    run(bands[k], ctx)
+                contexts = [run(rows, frame.for_band()) for rows in bands]
             finally:
                 numba.set_num_threads(threads_before)
-            return ctx
+            critical = contexts  # one after the other: all on the critical path
+        elif workers == 1 or len(bands) == 1:
+            ctx = frame.for_band(ray_threads=None)
+            for rows in bands:
+                run(rows, ctx)
+            contexts = critical = [ctx]
+        else:  # bands in parallel; numpy and the kernels release the GIL, Embree runs per band
+            tasks = itertools.count()  # next() is atomic under the GIL
 
-        futures = [_band_pool(workers - 1).submit(work) for _ in range(workers - 1)]
-        try:
-            contexts = [work()]
-        finally:
-            contexts += [f.result() for f in futures]  # never return while a worker still writes
-        for ctx in contexts:
-            frame.merge(ctx)
+            def work():
+                """Bands pulled in turn, on one kernel thread (thread-local), into one band context;
+                the calling thread is a worker too (one submit per other worker, not one per band)."""
+                threads_before = numba.get_num_threads()
+                numba.set_num_threads(1)
+                ctx = frame.for_band()
+                try:
+                    for k in tasks:
+                        if k >= len(bands):
+                            break
+                        run(bands[k], ctx)
+                finally:
+                    numba.set_num_threads(threads_before)
+                ctx.finished = time.perf_counter()
+                return ctx
+
+            futures = [_band_pool(workers - 1).submit(work) for _ in range(workers - 1)]
+            try:
+                contexts = [work()]
+            finally:
+                contexts += [f.result() for f in futures]  # never return while a worker still writes
+            critical = [max(contexts, key=lambda c: c.finished)]  # the band phase ends with it
     frame.tracer.recording = None
-    seconds = dict(frame.timer.seconds)  # stage sums over worker threads (thread-seconds)
-    seconds["total"] = time.perf_counter() - start  # wall clock
+    wall = dict(frame.timer.seconds)  # this thread outside the bands (setup, kernel_load), then the bands'
+    for ctx in critical:
+        for stage, seconds in ctx.timer.seconds.items():
+            wall[stage] = wall.get(stage, 0.0) + seconds
+    for ctx in contexts:
+        frame.merge(ctx)
+    nonfinite = count_nonfinite_pixels(image)
+    if nonfinite:
+        raise FloatingPointError(f"render produced {nonfinite} non-finite pixel(s): this is a bug")
     rays = {"primary": 0, "shadow": 0, "transmission": 0, "refraction": 0, "reflection": 0}
     rays.update(frame.tracer.rays)
     stats = {
@@ -841,13 +926,23 @@ def _render(scene, geometry, start, source, build_seconds, record_rays, keep_tra
             {"name": lp.name, "shadow_rays_needed": int(frame.shadow_tested[i]), "lit_hits": int(frame.lit_hits[i])}
             for i, lp in enumerate(frame.plan.lights)
         ],
-        "seconds": seconds,
+        "seconds": None,  # below, once the frame's wall clock stops
+        "thread_seconds": _stage_order(frame.timer.seconds),
+        "stability": {
+            "nonfinite_pixels": nonfinite,
+            "depth_limit_fallbacks": int(frame.depth_limit_fallbacks),
+            "total_internal_reflections": int(frame.total_internal_reflections),
+        },
         # "built": the Embree scene was built for this frame (its seconds are in "setup");
         # "cached": reused from an earlier render of the same objects; "given": render(geometry=...)
         "geometry": {"source": source, "build_seconds": build_seconds},
         "plan": frame.plan.as_dict(),
+        "plan_summary": frame.plan.summary(),
     }
-    if not math.isfinite(float(np.max(image, initial=0.0))):
-        raise FloatingPointError("render produced a non-finite pixel: this is a bug")
+    seconds = _stage_order(wall)
+    total = time.perf_counter() - start
+    seconds["other"] = total - sum(seconds.values())  # by construction: the stages add up to the total
+    seconds["total"] = total
+    stats["seconds"] = seconds
     return Render(image=image, depth=depth, object_id=object_id, stats=stats,
                   tracer=frame.tracer if keep_tracer else None)

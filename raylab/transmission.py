@@ -21,6 +21,10 @@ is a leaving one, bent from the glass to what lies outside it.
 Depth limit: after ``render.max_depth`` transmission bounces the path stops and the background
 colour stands in for ``I_behind`` (never NaN). Per-channel ``ior`` (dispersion) traces one path
 per RGB channel.
+
+Counted per frame (``Render.stats["stability"]``): every refraction event that was total internal
+reflection (Snell and Fresnel; one per channel path through dispersive glass), and, in
+``raylab.render._radiance``, every transmitted ray the depth limit stopped.
 """
 
 from __future__ import annotations
@@ -118,6 +122,7 @@ def transmitted(frame, hits, directions, idx, depth, channel=None, media=None):
         bent, tir = refract_compiled(d, ng, eta)  # refract's values, bit for bit
     else:
         bent, tir = refract(d, ng, eta)
+    frame.total_internal_reflections += int(np.count_nonzero(tir))  # this level's (and channel's) TIR events
     if mode == "snell":
         out = np.empty((idx.size, 3))
         for mask, kind, after in ((~tir, "refraction", crossed), (tir, "reflection", stacks)):

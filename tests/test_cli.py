@@ -420,8 +420,10 @@ def test_run_then_report_of_the_run_folder_end_to_end(tmp_path, capsys):
         question = "Phong or Blinn-Phong?"
         scene = "{scene.name}"
         reference = "blinn"
-        repeats = 1
-        warmup = 0
+        warmup = 1
+        min_repeats = 1
+        max_repeats = 1
+        time_budget = 0
         metrics = ["rmse"]
         [common]
         "camera.width" = 12
