@@ -18,7 +18,7 @@ from typing import Any
 
 import raylab
 
-__all__ = ["PROVENANCE_PACKAGES", "git_commit", "now", "project_path", "provenance"]
+__all__ = ["PROVENANCE_PACKAGES", "cpu_model", "git_commit", "now", "project_path", "provenance"]
 
 #: Packages whose versions are recorded with every run.
 PROVENANCE_PACKAGES = (
@@ -37,6 +37,18 @@ def project_path(path: str | os.PathLike) -> str:
         except ValueError:
             continue
     return resolved.as_posix()
+
+
+def cpu_model() -> str:
+    """The CPU's model name (``/proc/cpuinfo`` on Linux, else ``platform.processor()``): times are
+    only comparable on one machine, so the report says which one measured them."""
+    try:
+        for line in Path("/proc/cpuinfo").read_text(encoding="utf-8", errors="replace").splitlines():
+            if line.lower().startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
 
 
 def git_commit() -> str:
@@ -80,7 +92,8 @@ def provenance(experiment, config_sha: str, threads: int) -> dict[str, Any]:
         "packages": versions,
         "python": platform.python_version(),
         "platform": platform.platform(),
-        "machine": {"cpu_count": os.cpu_count(), "processor": platform.processor() or platform.machine()},
+        "machine": {"cpu_count": os.cpu_count(), "processor": platform.processor() or platform.machine(),
+                    "cpu_model": cpu_model(), "host": platform.node()},
         "threads": threads,
         "experiment_file": project_path(experiment.source),
         "scene_file": project_path(experiment.scene_source),
