@@ -142,7 +142,7 @@ def spot(table: dict[str, Any]) -> str:
         diffs = [_num(r.get("max_abs")) for r in table["rows"]
                  if r["levels"].get("spot_cutoff_deg") == cutoff and not r["is_reference"]]
         if diffs:
-            parts.append(f"cutoff {cutoff} deg: {_g(max(diffs))}")
+            parts.append(f"cutoff {cutoff} deg: {'none (identical images)' if max(diffs) == 0 else _g(max(diffs))}")
     exps = _numeric_levels(table, "spot_exponent")
     half = ", ".join(f"{math.degrees(math.acos(0.5 ** (1.0 / _num(c)))):.3g} deg (c = {c})" for c in exps if _num(c) > 0)
     return (f"Largest per-pixel difference between OpenGL's spot and the course's cone, over exponents "
