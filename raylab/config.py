@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from raylab.errors import ConfigError
-from raylab.scene.camera import Camera
+from raylab.scene.camera import PARALLEL_UP, PROJECTIONS, Camera
 
 __all__ = [
     "ATTENUATION_CHOICES",
@@ -48,6 +48,7 @@ SPOT_CHOICES = ("opengl", "cone")
 BACKEND_CHOICES = ("auto", "packets", "embreex")
 PRECISION_CHOICES = ("float32", "float64")
 FRESNEL_CHOICES = ("exact", "schlick")
+PROJECTION_CHOICES = PROJECTIONS  # camera.projection
 
 #: Bytes per sample the renderer may hold at once for a full frame (image + accumulators).
 BYTES_PER_PIXEL = 3 * 4 + 3 * 8
@@ -315,11 +316,18 @@ def _memory_limit() -> int:
 
 
 def _camera(t: _Table) -> Camera:
+    """``[camera]``: ``projection`` picks the rays; ``fov_deg`` (default 40) and ``ortho_height``
+    (required with ``projection = "orthographic"``) are each checked wherever given and used by
+    their own projection only, so a sweep of ``camera.projection`` may keep both in one scene."""
     default = Camera()
     position = t.vector("position", default.position)
     look_at = t.vector("look_at", default.look_at)
     up = t.vector("up", default.up, nonzero=True)
+    projection = t.choice("projection", PROJECTION_CHOICES, default.projection)
     fov = t.number("fov_deg", default.fov_deg, lo=0.0, hi=180.0, lo_open=True, hi_open=True)
+    if projection == "orthographic" and not t.has("ortho_height"):
+        raise t.error("ortho_height", None, "required with projection = 'orthographic' (the view's height, world units)")
+    ortho_height = t.number("ortho_height", lo=0.0, lo_open=True) if t.has("ortho_height") else None
     width = t.number("width", default.width, lo=1, integer=True)
     height = t.number("height", default.height, lo=1, integer=True)
     spp = t.number("spp", default.spp, lo=1, hi=4096, integer=True)
@@ -329,7 +337,7 @@ def _camera(t: _Table) -> Camera:
     forward = np.subtract(look_at, position)
     if not np.any(forward):
         raise t.error("look_at", list(look_at), "must differ from camera.position")
-    if np.linalg.norm(np.cross(forward, up)) <= 1e-9 * np.linalg.norm(forward) * np.linalg.norm(up):
+    if np.linalg.norm(np.cross(forward, up)) <= PARALLEL_UP * np.linalg.norm(forward) * np.linalg.norm(up):
         raise t.error("up", list(up), "must not be parallel to the view direction")
     need = width * height * BYTES_PER_PIXEL
     limit = _memory_limit() // 2
@@ -340,7 +348,8 @@ def _camera(t: _Table) -> Camera:
             f"a {width}x{height} frame needs {need / 2**30:.1f} GiB of buffers, more than the "
             f"{limit / 2**30:.1f} GiB allowed (half of this machine's memory)",
         )
-    return Camera(position, look_at, up, fov, width, height, spp)
+    return Camera(position=position, look_at=look_at, up=up, fov_deg=fov, width=width, height=height, spp=spp,
+                  projection=projection, ortho_height=ortho_height)
 
 
 def _render_options(t: _Table) -> RenderOptions:

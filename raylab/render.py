@@ -267,6 +267,9 @@ class _Frame:
             cam = scene.camera
             self.eye = np.asarray(cam.position, dtype=np.float64)
             self.backward = -cam.basis()[2]
+            # GL's local viewer looks from p toward the eye-space origin, even under glOrtho (spec
+            # §2.14.1: VP_e = normalize(−p_e)): not along −d when the rays are parallel
+            self.view_from_eye = cam.orthographic and model.local_viewer
             self.model_ambient = np.asarray(model.ambient[:3], dtype=np.float64)
             self.background = np.asarray(scene.background, dtype=np.float64)
             self.lit_hits = [0] * len(self.lights)
@@ -525,7 +528,7 @@ def _hit_transparency(frame, hits, directions, idx):
 # ---------------------------------------------------------------------------------------
 # Shading hits
 # ---------------------------------------------------------------------------------------
-def _shade(frame, hits, directions, idx, out):
+def _shade(frame, hits, directions, idx, out, view=None):
     """Surface colour I_t (clamped lighting) of hits ``idx``, written to ``out[idx]`` (float64, or
     the float32 image rows), object by object and side by side."""
     two_side = frame.scene.light_model.two_side
@@ -544,9 +547,9 @@ def _shade(frame, hits, directions, idx, out):
             elif (obj.shading == "flat" or (obj.shading == "gouraud" and shadows)) and _BATCH_GROUPS:
                 cached.append((obj, side, rows))
             else:
-                _shade_object(frame, obj, side, hits, directions, rows, out)
+                _shade_object(frame, obj, side, hits, directions, rows, out, view)
         if phong:
-            _shade_phong_groups(frame, hits, directions, phong, out)
+            _shade_phong_groups(frame, hits, directions, phong, out, view)
         if cached:
             _shade_cached_groups(frame, hits, cached, out)
         return
@@ -563,10 +566,10 @@ def _shade(frame, hits, directions, idx, out):
             else:
                 continue
             if sel.size:
-                _shade_object(frame, obj, side, hits, directions, idx[sel], out)
+                _shade_object(frame, obj, side, hits, directions, idx[sel], out, view)
 
 
-def _shade_phong_groups(frame, hits, directions, groups, out):
+def _shade_phong_groups(frame, hits, directions, groups, out, view=None):
     """Phong hits of several object sides (``groups``: (object, side, rows)) lit in one compiled
     call, their shadow rays cast in one batch per light: what ``_shade_object`` gives group by
     group, bit for bit, without its per-object calls (a frame of 59 objects made ~70 per band)."""
@@ -579,7 +582,7 @@ def _shade_phong_groups(frame, hits, directions, groups, out):
     runs = [LightingGroup(rows.size, obj.materials[side], tuple(_base_colour(frame, obj, side)),
                           -1.0 if (side == 1 and two_side) else 1.0, **obj.methods) for obj, side, rows in groups]
     base, direct, lit = lighting_compiled_groups(
-        hits.position, normals, directions if local_viewer else frame.backward,
+        hits.position, normals, (directions if view is None else view) if local_viewer else frame.backward,
         [frame.lights[li] for li in frame.active], runs, dtype=frame.dtype, rows=sel, wo_from_rays=local_viewer)
     _shadowed_colour(frame, base, direct, lit, (hits.position, hits.ng, hits.error), sel, sel, out)
 
@@ -589,8 +592,9 @@ def _barycentric_weights(hits, sel):
     return np.stack([1 - hits.u[sel] - hits.v[sel], hits.u[sel], hits.v[sel]], axis=1)
 
 
-def _shade_object(frame, obj, side, hits, directions, sel, out):
-    """Colour of the hits ``sel`` of one object side, written to ``out[sel]``."""
+def _shade_object(frame, obj, side, hits, directions, sel, out, view=None):
+    """Colour of the hits ``sel`` of one object side, written to ``out[sel]``; ``view`` (n, 3):
+    the local viewer's rays (``p − eye``) where they are not ``directions`` (``_radiance``)."""
     sign = -1.0 if (side == 1 and frame.scene.light_model.two_side) else 1.0
     shadows = [frame.plan.lights[li].shadows for li in frame.active]  # gouraud without any: GL's order
     local_viewer = frame.scene.light_model.local_viewer
@@ -599,7 +603,7 @@ def _shade_object(frame, obj, side, hits, directions, sel, out):
     if obj.shading == "phong":
         normals = frame.tracer.shading_normals(hits, sel)
         base, direct, lit = _lighting(frame, obj, side, hits.position, normals,
-                                      directions if local_viewer else frame.backward, rows=sel,
+                                      (directions if view is None else view) if local_viewer else frame.backward, rows=sel,
                                       normal_sign=sign, wo_from_rays=local_viewer)
     elif obj.shading == "exact":  # on the true primitive: the analytic point along the ray, its normal
         p_obj = _transform_points(obj.object_from_world, hits.position[sel])
@@ -617,7 +621,8 @@ def _shade_object(frame, obj, side, hits, directions, sel, out):
         source = (points, normals, error_bound(points, hits.error[sel] / OFFSET_GAMMA))
         rows = np.arange(sel.size)
         base, direct, lit = _lighting(frame, obj, side, points, normals,
-                                      directions[sel] if local_viewer else frame.backward,
+                                      (directions[sel] if view is None else points - frame.eye) if local_viewer
+                                      else frame.backward,
                                       normal_sign=sign, wo_from_rays=local_viewer)
     elif obj.shading == "gouraud" and not any(shadows):  # GL: clamp at the vertices, then interpolate
         tri = obj.faces[hits.prim[sel]]
@@ -726,7 +731,8 @@ def _radiance(frame, directions, hits, depth, channel=None, media=None, out=None
     if idx.size == 0:
         return out
     with frame.timer("shading"):
-        _shade(frame, hits, directions, idx, out)
+        # primary hits of an orthographic camera see a local viewer at the eye, not along -d
+        _shade(frame, hits, directions, idx, out, hits.position - frame.eye if depth == 0 and frame.view_from_eye else None)
     if frame.plan.transmission is None:
         return out
     t = _hit_transparency(frame, hits, directions, idx)
@@ -846,7 +852,8 @@ def _render(scene, geometry, timer, start, source, build_seconds, record_rays, k
             samples, nrows, width = dirs.shape[:3]
             flat_dirs = dirs.reshape(-1, 3)
         with ctx.timer("primary"):
-            hits = ctx.tracer.intersect(eye, flat_dirs, kind="primary", tile_width=width, threads=ctx.ray_threads)
+            hits = ctx.tracer.intersect(eye.reshape(-1, 3), flat_dirs, kind="primary", tile_width=width,
+                                        threads=ctx.ray_threads)  # one shared eye, or an origin per ray (orthographic)
         if samples == 1 and frame.plan.transmission is None and _SHADE_INTO_IMAGE:  # shaded in place
             pixels = image.reshape(-1, 3)  # a view: the image is C-contiguous, and so is a slice of its rows
             _radiance(ctx, flat_dirs, hits, 0, out=pixels[rows.start * width:rows.stop * width])
