@@ -21,9 +21,9 @@ import time
 import numba
 from numba.core import event
 
-__all__ = ["compiler_seconds", "install", "start_threads", "threads_started"]
+__all__ = ["compiler_clock", "compiler_seconds", "install", "start_threads", "threads_started"]
 
-_local = threading.local()  # per thread: depth (nested lock acquisitions), since, seconds
+_local = threading.local()  # per thread: depth (nested lock acquisitions), since, clock
 _install_lock = threading.Lock()
 _installed = False
 _threads_started = False
@@ -44,7 +44,7 @@ class _CompilerClock(event.Listener):
             return
         _local.depth = depth - 1
         if depth == 1:
-            _local.seconds = getattr(_local, "seconds", 0.0) + time.perf_counter() - _local.since
+            compiler_clock()[0] += time.perf_counter() - _local.since
 
 
 def install() -> None:
@@ -56,9 +56,19 @@ def install() -> None:
             _installed = True
 
 
+def compiler_clock() -> list:
+    """The calling thread's clock, ``[seconds]``: what it has spent in numba's compiler since
+    :func:`install` (grows only). A per-thread timer keeps it and reads ``[0]`` cheaply."""
+    try:
+        return _local.clock
+    except AttributeError:
+        _local.clock = [0.0]
+        return _local.clock
+
+
 def compiler_seconds() -> float:
     """Seconds the calling thread has spent in numba's compiler since :func:`install` (grows only)."""
-    return getattr(_local, "seconds", 0.0)
+    return compiler_clock()[0]
 
 
 def threads_started() -> bool:

@@ -175,7 +175,7 @@ class _Object:
 
 class _Timer:
     """Exclusive seconds per stage on one thread: time spent in a nested stage is not counted in the
-    outer one, and time spent in numba's compiler (``_kernel_load.compiler_seconds``) is booked to
+    outer one, and time spent in numba's compiler (``_kernel_load.compiler_clock``) is booked to
     ``KERNEL_LOAD``, whether it falls in a stage or between stages, never to the stage around it.
     Time between stages is not booked (the frame's "other"). One timer per thread: the compiler
     clock it reads is the calling thread's."""
@@ -184,12 +184,13 @@ class _Timer:
         self.seconds: dict[str, float] = {}
         self._stack: list[str] = []
         self._since = time.perf_counter()  # the last mark
-        self._compiler = _kernel_load.compiler_seconds()
+        self._clock = _kernel_load.compiler_clock()  # this thread's
+        self._compiler = self._clock[0]
 
     def _mark(self):
         """Book the time since the last mark: numba's compiler seconds to KERNEL_LOAD, the rest to
         the running stage (none between stages)."""
-        now, compiler = time.perf_counter(), _kernel_load.compiler_seconds()
+        now, compiler = time.perf_counter(), self._clock[0]
         loading = compiler - self._compiler
         if self._stack:
             self.seconds[self._stack[-1]] = self.seconds.get(self._stack[-1], 0.0) + (now - self._since - loading)
@@ -215,7 +216,7 @@ class _Timer:
         try:
             yield
         finally:
-            self._since, self._compiler = time.perf_counter(), _kernel_load.compiler_seconds()
+            self._since, self._compiler = time.perf_counter(), self._clock[0]
 
 
 class _Frame:
