@@ -1,67 +1,309 @@
-"""Report figures with matplotlib (Agg, no pyplot): error maps, image grid, table, Pareto plot.
+"""Report figures with matplotlib (Agg, no pyplot), written as PNG and SVG.
 
-Every function returns PNG bytes (the caller writes them atomically); nothing here reads
-or writes files except :func:`read_png`, which reads an image of a run folder.
+Readability rules every figure is built to (and ``tests/report/test_figures_readable.py``
+checks):
+
+- every text is at least ``MIN_FONT_PX`` = 11 px tall at the saved ``DPI``
+  (size in points x DPI / 72), and the figure is at most ``MAX_WIDTH_PX`` wide, so the page
+  shows the PNG at 1x (no down-scaling) in a 1400 px window;
+- every axis has at least 3 major ticks inside its view limits (:func:`finish` adds nice
+  values where a locator found fewer);
+- no two texts' boxes overlap: tick labels are thinned or turned where they collide, legends
+  sit outside the axes, point labels are placed by :func:`raylab.report.labels.place_labels`.
+
+Builders return a :class:`matplotlib.figure.Figure` (so tests can inspect its artists) with a
+frozen layout; :func:`save` writes ``<name>.png`` and ``<name>.svg``.
 """
 
 from __future__ import annotations
 
+import contextlib
 import io
 import math
 from collections.abc import Sequence
-from functools import lru_cache
+from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 __all__ = [
-    "blinn_fit_png",
+    "DPI",
+    "MAX_WIDTH_PX",
+    "MIN_FONT_PX",
+    "FrontPoint",
     "error_map_png",
-    "image_grid_png",
+    "finish",
+    "front_figure",
+    "new_figure",
     "pareto_front",
-    "pareto_png",
     "read_png",
-    "scanline_png",
-    "spot_polar_png",
-    "stage_times_png",
-    "sweep_png",
-    "table_png",
+    "save",
+    "stages_figure",
+    "style",
+    "wrap",
 ]
 
-_DPI = 110
+#: Saved resolution: a figure of W inches is W * DPI pixels wide and shown at that size.
+DPI = 100
+#: Smallest text allowed, pixels at DPI (8 pt at 100 dpi = 11.1 px).
+MIN_FONT_PX = 11
+#: Widest figure, pixels: the page's content is 1328 px wide (body 1360 px less its padding).
+MAX_WIDTH_PX = 1300
+#: Wide figures (most of them).
+WIDE_IN = 12.8
+#: Point labels, points (11.8 px at DPI).
+LABEL_PT = 8.5
+
+_RC = {
+    "font.size": 9.0,
+    "axes.titlesize": 10.5,
+    "axes.labelsize": 10.0,
+    "xtick.labelsize": 9.0,
+    "ytick.labelsize": 9.0,
+    "legend.fontsize": 9.0,
+    "legend.title_fontsize": 9.0,
+    "figure.titlesize": 11.0,
+    "figure.dpi": DPI,
+    "savefig.dpi": DPI,
+    "axes.grid": True,
+    "grid.alpha": 0.3,
+    "axes.formatter.useoffset": False,
+    "text.parse_math": False,
+    "svg.hashsalt": "raylab",
+    "svg.fonttype": "path",
+    "legend.frameon": False,
+}
+
+#: Group colours (matplotlib's tab10, the order it cycles).
+GROUP_COLOURS = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f",
+                 "#bcbd22", "#17becf")
 
 
-def _figure(width_in: float, height_in: float):
+def style():
+    """Context of the report's rc settings (fonts, dpi, no mathtext): build and save inside it."""
+    import matplotlib
+
+    return matplotlib.rc_context(_RC)
+
+
+def new_figure(width_in: float, height_in: float, *, layout: str | None = "constrained"):
+    """A Figure on an Agg canvas, ``width_in`` x ``height_in`` inches at DPI (call inside :func:`style`)."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-    fig = Figure(figsize=(width_in, height_in), dpi=_DPI)
+    if width_in * DPI > MAX_WIDTH_PX + 1e-9:
+        raise ValueError(f"figure {width_in} in wide is {width_in * DPI:.0f} px > {MAX_WIDTH_PX} px")
+    fig = Figure(figsize=(width_in, height_in), dpi=DPI, layout=layout)
     FigureCanvasAgg(fig)
     return fig
 
 
-def _png_bytes(fig) -> bytes:
-    buffer = io.BytesIO()
-    fig.savefig(buffer, format="png", dpi=_DPI)
-    return buffer.getvalue()
+def save(fig, folder: Path, name: str) -> tuple[str, str]:
+    """Write ``folder/name.png`` and ``folder/name.svg`` atomically; returns their file names."""
+    from raylab import output
+
+    files = []
+    with style():
+        for fmt_, meta in (("png", {"Software": None}), ("svg", {"Date": None, "Creator": None})):
+            buffer = io.BytesIO()
+            fig.savefig(buffer, format=fmt_, dpi=DPI, metadata=meta)
+            output.write_bytes(Path(folder) / f"{name}.{fmt_}", buffer.getvalue())
+            files.append(f"{name}.{fmt_}")
+    return files[0], files[1]
+
+
+def wrap(text: str, width: int) -> str:
+    """``text`` in lines of at most ``width`` characters, broken after commas and spaces (so
+    ``a=1,b=2`` and numbers stay whole), inside a word only when the word alone is longer."""
+    import re
+
+    lines, line = [], ""
+    for token in re.findall(r"[^ ,]*[ ,]?", str(text)):
+        if not token:
+            continue
+        if line and len(line + token.rstrip()) > width:
+            lines.append(line.rstrip())
+            line = ""
+        while len(token.rstrip()) > width:
+            lines.append(token[:width])
+            token = token[width:]
+        line += token
+    if line.strip() or not lines:
+        lines.append(line.rstrip())
+    return "\n".join(lines)
+
+
+# ---------------------------------------------------------------------------- ticks
+
+
+def num(value: float, sig: int = 3) -> str:
+    """``value`` with ``sig`` significant digits, plainly: 0.00123, 12.3, 1500, 2e-07."""
+    if value == 0 or not math.isfinite(value):
+        return "0" if value == 0 else str(value)
+    mag = abs(value)
+    if 1e-4 <= mag < 1e6:
+        decimals = max(0, sig - 1 - math.floor(math.log10(mag)))
+        text = f"{value:.{decimals}f}"
+        if "." in text:
+            text = text.rstrip("0").rstrip(".")
+        return text
+    mant, exp = f"{value:.{max(0, sig - 1)}e}".split("e")
+    if "." in mant:
+        mant = mant.rstrip("0").rstrip(".")
+    return f"{mant}e{int(exp)}"
+
+
+def _plain_formatter():
+    from matplotlib.ticker import Formatter
+
+    class Plain(Formatter):
+        """Tick labels with as few significant digits as keep the drawn ticks distinct."""
+
+        sig = 3
+        tiny = 0.0
+
+        def set_locs(self, locs):
+            finite = [v for v in locs if math.isfinite(v)]
+            span = max((abs(v) for v in finite), default=1.0)
+            self.tiny = 1e-9 * span
+            lo, hi = self.axis.get_view_interval() if self.axis is not None else (-math.inf, math.inf)
+            lo, hi = min(lo, hi), max(lo, hi)
+            shown = [v for v in finite if lo - 1e-9 * span <= v <= hi + 1e-9 * span and abs(v) > self.tiny]
+            for sig in range(1, 7):  # distinct, and each label the tick's value (1.33 stays 1.33)
+                if len({num(v, sig) for v in shown}) == len(set(shown)) and all(
+                        abs(float(num(v, sig)) - v) <= 1e-6 * abs(v) for v in shown):
+                    self.sig = sig
+                    break
+            else:
+                self.sig = 6
+
+        def __call__(self, x, pos=None):
+            return "0" if abs(x) <= self.tiny else num(x, self.sig)
+
+    return Plain()
+
+
+def _in_view(axis) -> list[float]:
+    lo, hi = sorted(axis.get_view_interval())
+    eps = 1e-9 * max(abs(lo), abs(hi), 1e-300)
+    return [v for v in axis.get_majorticklocs() if lo - eps <= v <= hi + eps]
+
+
+def _nice(values, sig: int) -> list[float]:
+    out = []
+    for v in values:
+        if v == 0 or not math.isfinite(v):
+            out.append(0.0)
+            continue
+        p = 10 ** (math.floor(math.log10(abs(v))) - sig + 1)
+        out.append(round(v / p) * p)
+    return out
+
+
+def _ensure_ticks(axis, minimum: int = 3) -> None:
+    """Give ``axis`` at least ``minimum`` major ticks in view: values equally spaced in the
+    axis's scale (log, symlog or linear), rounded to 2 (then 3, 4) significant digits."""
+    from matplotlib.ticker import FixedLocator
+
+    if len(_in_view(axis)) >= minimum:
+        return
+    lo, hi = sorted(axis.get_view_interval())
+    if axis.get_scale() == "log" and lo > 0:  # 1-2-5 steps first
+        for steps in ((1, 2, 5), (1, 2, 3, 5, 7), tuple(range(1, 10))):
+            values = [m * 10.0 ** k for k in range(math.floor(math.log10(lo)), math.ceil(math.log10(hi)) + 1)
+                      for m in steps if lo <= m * 10.0 ** k <= hi]
+            if len(values) >= minimum:
+                axis.set_major_locator(FixedLocator(values))
+                return
+    tr = axis.get_transform()
+    a, b = tr.transform(np.array([[lo], [hi]], float)).ravel()
+    raw = tr.inverted().transform(np.linspace(a, b, 6)[1:-1].reshape(-1, 1)).ravel()
+    for sig in (2, 3, 4, 6):
+        values = sorted({v for v in _nice(raw, sig) if lo <= v <= hi})
+        if len(values) >= minimum:
+            break
+    axis.set_major_locator(FixedLocator(values))
+
+
+def _ticks_collide(axis, renderer) -> bool:
+    lo, hi = sorted(axis.get_view_interval())
+    boxes = []
+    for tick in axis.get_major_ticks():
+        loc = tick.get_loc()
+        if loc is None or not (lo - 1e-12 * max(1, abs(lo)) <= loc <= hi + 1e-12 * max(1, abs(hi))):
+            continue
+        for label in (tick.label1, tick.label2):
+            if label.get_visible() and label.get_text():
+                boxes.append(label.get_window_extent(renderer))
+    for i in range(len(boxes)):
+        for j in range(i + 1, len(boxes)):
+            a, b = boxes[i], boxes[j]
+            if a.x0 < b.x1 + 2 and b.x0 < a.x1 + 2 and a.y0 < b.y1 + 1 and b.y0 < a.y1 + 1:
+                return True
+    return False
+
+
+def finish(fig, *, freeze: bool = True):
+    """Make ``fig`` follow the readability rules: plain tick labels, no minor labels, at least
+    3 ticks per axis, colliding tick labels thinned (every other one, while 3 stay) or turned
+    30 degrees; then lay out and, with ``freeze``, fix the layout (for point labels)."""
+    from matplotlib.ticker import FixedLocator, LogFormatter, NullFormatter, ScalarFormatter
+
+    fig.draw_without_rendering()
+    for ax in fig.axes:
+        if ax.name == "polar":
+            continue
+        for axis in (ax.xaxis, ax.yaxis):
+            if isinstance(axis.get_major_formatter(), (ScalarFormatter, LogFormatter)):
+                axis.set_major_formatter(_plain_formatter())
+            axis.set_minor_formatter(NullFormatter())
+            _ensure_ticks(axis)
+    fig.draw_without_rendering()
+    renderer = fig.canvas.get_renderer()
+    for _ in range(4):
+        changed = False
+        for ax in fig.axes:
+            if ax.name == "polar":
+                continue
+            for axis in (ax.xaxis, ax.yaxis):
+                if not _ticks_collide(axis, renderer):
+                    continue
+                locs = _in_view(axis)
+                if len(locs) >= 5:
+                    axis.set_major_locator(FixedLocator(locs[::2]))
+                elif axis is ax.xaxis and not getattr(axis, "_raylab_turned", False):
+                    for label in axis.get_majorticklabels():
+                        label.set_rotation(30)
+                        label.set_horizontalalignment("right")
+                        label.set_rotation_mode("anchor")
+                    axis._raylab_turned = True
+                else:
+                    continue
+                changed = True
+        if not changed:
+            break
+        fig.draw_without_rendering()
+        renderer = fig.canvas.get_renderer()
+    if freeze:
+        fig.set_layout_engine("none")
+    for ax in fig.axes:  # the final layout may give an automatic locator fewer ticks; then the
+        if ax.name != "polar":  # ticks are fixed: automatic ones depend on rcParams at draw time
+            for axis in (ax.xaxis, ax.yaxis):
+                _ensure_ticks(axis)
+                axis.set_major_locator(FixedLocator(axis.get_majorticklocs()))
+    fig.draw_without_rendering()
+    return fig
+
+
+# ---------------------------------------------------------------------------- images
 
 
 def error_map_png(error_map, *, vmax: float = 1.0, vmin: float = 0.0, cmap: str = "magma") -> bytes:
     """Colour-map a per-pixel error map to an 8-bit sRGB PNG, one pixel per pixel.
 
-    Parameters
-    ----------
-    error_map : (H, W) float array
-        Errors, e.g. FLIP in [0, 1].
-    vmin, vmax : float
-        Values mapped to the ends of the colour map (clipped outside), vmax > vmin.
-    cmap : str
-        A matplotlib colour map name; ``magma`` is what FLIP's own tool uses.
-
-    Returns
-    -------
-    bytes
-        PNG file contents, ``(H, W)`` pixels, RGB. The colour map's values are display
-        (sRGB) values already: no linear-to-sRGB encoding is applied.
+    ``vmin``, ``vmax`` map to the ends of ``cmap`` (clipped outside; NaN -> vmax). The colour
+    map's values are display (sRGB) values already: no linear-to-sRGB encoding is applied.
+    ``magma`` is what FLIP's own tool uses.
     """
     import matplotlib
     from PIL import Image
@@ -89,20 +331,9 @@ def read_png(path) -> np.ndarray:
 def pareto_front(times, errors) -> np.ndarray:
     """Mask of the points not dominated in (time, error), lower being better for both.
 
-    Parameters
-    ----------
-    times, errors : (n,) float arrays
-        Cost and error of each point. NaN points are never on the front.
-
-    Returns
-    -------
-    (n,) bool ndarray
-        True where no other point has ``time <= t`` and ``error <= e`` with at least one
-        strictly smaller. Exact duplicates are both kept.
-
-    Notes
-    -----
-    Brute force over all pairs, O(n²) memory and time: experiments have tens of variants.
+    True where no other point has ``time <= t`` and ``error <= e`` with one strictly smaller;
+    exact duplicates are both kept, NaN points never on it. Brute force, O(n²): the report
+    never uses it across groups (the runner stores each group's front in ``table.json``).
     """
     t = np.asarray(times, dtype=np.float64)
     e = np.asarray(errors, dtype=np.float64)
@@ -116,514 +347,211 @@ def pareto_front(times, errors) -> np.ndarray:
     return valid & ~dominated
 
 
-def pareto_png(names: Sequence[str], times, errors, *, error_label: str,
-               reference: str | Sequence[str] | None = None, title: str = "") -> bytes:
-    """Scatter of error against time with the Pareto front drawn and its points labelled.
+# ---------------------------------------------------------------------------- front
 
-    Parameters
-    ----------
-    names : sequence of str
-        Variant names (drawn as plain text, never as mathtext).
-    times, errors : (n,) float arrays
-        Median seconds and error against the reference.
-    error_label : str
-        Y-axis label (the metric name).
-    reference : str or sequence of str, optional
-        The reference variant(s), drawn as stars.
-    title : str
-        Figure title.
 
-    Returns
-    -------
-    bytes
-        PNG contents.
-    """
-    refs = {reference} if isinstance(reference, str) else set(reference or ())
-    t = np.asarray(times, dtype=np.float64)
-    e = np.asarray(errors, dtype=np.float64)
-    front = pareto_front(t, e)
-    fig = _figure(7.0, 4.6)
-    ax = fig.add_subplot(1, 1, 1)
-    is_ref = np.array([n in refs for n in names], dtype=bool)
-    ax.scatter(t[~front & ~is_ref], e[~front & ~is_ref], s=28, color="0.55", label="dominated", zorder=2)
-    ax.scatter(t[front & ~is_ref], e[front & ~is_ref], s=42, color="tab:red", label="Pareto front", zorder=3)
-    if is_ref.any():
-        ax.scatter(t[is_ref], e[is_ref], s=140, marker="*", color="tab:blue", label="reference", zorder=4)
-    order = np.argsort(t[front])
-    ax.plot(t[front][order], e[front][order], color="tab:red", linewidth=1.2, drawstyle="steps-post", zorder=1)
-    many = len(names) > 12
-    label_refs = not many or int(is_ref.sum()) <= 3  # many references (one per group) would pile up at 0
-    for i, name in enumerate(names):
-        if front[i] or (is_ref[i] and label_refs) or not many:
-            ax.annotate(name, (t[i], e[i]), xytext=(4, 4), textcoords="offset points", fontsize=7,
-                        parse_math=False)
-    # Errors spanning decades: a symmetric-log axis (linear below the smallest positive error,
-    # so the references' zero stays drawn); times spanning a decade: a log axis.
-    positive = e[np.isfinite(e) & (e > 0)]
-    if positive.size and positive.max() / positive.min() > 30:
-        ax.set_yscale("symlog", linthresh=float(positive.min()))
-        ax.set_ylim(bottom=0.0)
-    finite_t = t[np.isfinite(t) & (t > 0)]
-    if finite_t.size and finite_t.max() / finite_t.min() > 10:
-        from matplotlib.ticker import FuncFormatter, NullFormatter
+class FrontPoint:
+    """One variant in the front figure: times in seconds, ``error`` of the error metric."""
 
+    __slots__ = ("name", "label", "seconds", "low", "high", "error", "is_reference", "on_front")
+
+    def __init__(self, name: str, label: str, seconds: float, low: float, high: float, error: float,
+                 is_reference: bool, on_front: bool):
+        self.name, self.label = name, label
+        self.seconds, self.low, self.high, self.error = seconds, low, high, error
+        self.is_reference, self.on_front = is_reference, on_front
+
+
+def error_scale(ax, errors: Sequence[float], *, log: bool | None = None) -> str | None:
+    """Error axis from 0: linear, or symmetric-log when the positive errors span more than
+    20x (``log=None``) or ``log`` is set: linear below the decade under the smallest positive
+    error, so a zero (a reference) stays drawn. Returns the note for the caption, or None."""
+    e = np.asarray([v for v in errors if math.isfinite(v)], float)
+    positive = e[e > 0]
+    top = float(e.max()) if e.size else 1.0
+    wants_log = (positive.size >= 2 and positive.max() / positive.min() > 20) if log is None else log
+    if wants_log and positive.size:
+        thresh = 10.0 ** math.floor(math.log10(positive.min()))
+        ax.set_yscale("symlog", linthresh=thresh, linscale=0.35)
+        decades = [thresh * 10.0 ** k for k in range(0, 1 + math.ceil(math.log10(max(top, thresh) / thresh)))]
+        from matplotlib.ticker import FixedLocator
+
+        ax.set_ylim(-0.15 * thresh, top * 1.6)
+        ticks = [0.0, *[d for d in decades if d <= top * 1.6]]
+        if len(ticks) < 3:
+            ticks.append(thresh * 3 if thresh * 3 <= top * 1.6 else top)
+        ax.yaxis.set_major_locator(FixedLocator(sorted(set(ticks))))
+        return f"symmetric-log error axis, linear below {num(thresh)} so that zero errors (references) are drawn"
+    top = top if top > 0 else 1.0
+    ax.set_ylim(-0.05 * top, 1.08 * top)
+    return None
+
+
+def time_scale(ax, lows: Sequence[float], highs: Sequence[float]) -> None:
+    """Time axis (ms): log when the interval ends span more than 8x, limits padded by 6% of
+    the axis's (transformed) extent."""
+    lo = min(v for v in lows if math.isfinite(v))
+    hi = max(v for v in highs if math.isfinite(v))
+    if lo > 0 and hi / lo > 8:
         ax.set_xscale("log")
-        ax.xaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
-        ax.xaxis.set_minor_formatter(NullFormatter())
-    ax.set_xlabel("time per render, median (s)")
-    ax.set_ylabel(f"{error_label}\nagainst the reference (lower is better)", parse_math=False)
-    if title:
-        ax.set_title(title, parse_math=False)
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8, loc="best")
-    fig.tight_layout()
-    return _png_bytes(fig)
-
-
-#: Grid cells are at least this many pixels wide (small renders are enlarged by whole pixels).
-_GRID_CELL_MIN_WIDTH = 200
-#: Lines of title kept above each grid cell (more if a title wraps to more), and their height
-#: in pixels (7 pt at _DPI).
-_GRID_TITLE_LINES = 2
-_GRID_LINE_PX = 13
-
-
-def image_grid_png(names: Sequence[str], images: Sequence[np.ndarray], error_images: Sequence[np.ndarray],
-                   *, captions: Sequence[str] | None = None, columns: int = 6) -> bytes:
-    """Grid of variant images (one row) above their error maps (next row), wrapped by ``columns``.
-
-    Parameters
-    ----------
-    names : sequence of str
-        Titles (plain text).
-    images, error_images : sequences of (H, W, 3) uint8 arrays
-        Display-encoded images and colour-mapped error maps, one per name (sizes may differ).
-    captions : sequence of str, optional
-        A line under each error map (e.g. the metric value and time).
-    columns : int
-        Variants per row block.
-
-    Returns
-    -------
-    bytes
-        PNG contents.
-
-    Notes
-    -----
-    The tiles are pasted into one mosaic, each enlarged by the same whole factor (nearest
-    neighbour, so every rendered pixel stays one flat square of its own value) until the widest
-    is at least ``_GRID_CELL_MIN_WIDTH`` pixels, with each title drawn above its tile (Pillow, in
-    matplotlib's DejaVu Sans): a matplotlib figure of subplots took about 1 s for 28 variants.
-    """
-    n = len(names)
-    if not (len(images) == len(error_images) == n) or n == 0:
-        raise ValueError("names, images and error_images must have the same non-zero length")
-    tiles = [_rgb8(t) for t in (*images, *error_images)]
-    cols = max(1, min(columns, n))
-    blocks = math.ceil(n / cols)
-    scale = max(1, math.ceil(_GRID_CELL_MIN_WIDTH / max(t.shape[1] for t in tiles)))
-    cell_w = scale * max(t.shape[1] for t in tiles)
-    cell_h = scale * max(t.shape[0] for t in tiles)
-    titles = [_fit(t, _font(7), cell_w) for t in names]
-    notes = [_fit(t, _font(6), cell_w) if t else "" for t in (captions if captions is not None else [""] * n)]
-    lines = max(t.count("\n") + 1 for t in (*titles, *notes))
-    gap = 12
-    band = max(_GRID_TITLE_LINES, lines) * _GRID_LINE_PX + 6  # title space above each tile
-    width = cols * (cell_w + gap) + gap
-    height = 2 * blocks * (band + cell_h) + gap
-    canvas = np.full((height, width, 3), 255, np.uint8)
-    texts = []
-    for i in range(n):
-        block, col = divmod(i, cols)
-        x0 = gap + col * (cell_w + gap)
-        for row, (tile, label, size) in enumerate(((tiles[i], titles[i], 7), (tiles[n + i], notes[i], 6))):
-            y0 = (2 * block + row) * (band + cell_h) + band
-            big = np.repeat(np.repeat(tile, scale, axis=0), scale, axis=1)
-            canvas[y0:y0 + big.shape[0], x0:x0 + big.shape[1]] = big
-            if label:
-                texts.append((x0 + big.shape[1] / 2, y0 - band + 4, label, size))
-    from PIL import Image, ImageDraw
-
-    picture = Image.fromarray(canvas)
-    draw = ImageDraw.Draw(picture)
-    for x, y, text, size in texts:
-        draw.multiline_text((x, y), text, fill=(0, 0, 0), font=_font(size), anchor="ma", align="center",
-                            spacing=1)
-    buffer = io.BytesIO()
-    picture.save(buffer, format="PNG")
-    return buffer.getvalue()
-
-
-def _fit(text: str, font, width: float) -> str:
-    """``text`` broken into lines no wider than ``width`` pixels in ``font``: after spaces and
-    commas where it can (so ``a=1,b=2`` and numbers stay whole), inside a word only when the word
-    alone is wider."""
-    import re
-
-    lines, line = [], ""
-    for token in re.findall(r"[^ ,]*[ ,]?", text):
-        if not token:
-            continue
-        if line and font.getlength(line + token.rstrip()) > width:
-            lines.append(line.rstrip())
-            line = ""
-        while font.getlength(token.rstrip()) > width:  # a word wider than the cell: cut it
-            cut = max(1, next((k for k in range(len(token), 0, -1) if font.getlength(token[:k]) <= width), 1))
-            lines.append(token[:cut])
-            token = token[cut:]
-        line += token
-    if line.strip() or not lines:
-        lines.append(line.rstrip())
-    return "\n".join(lines)
-
-
-@lru_cache(maxsize=8)
-def _font(points: float):
-    """matplotlib's DejaVu Sans at ``points`` for _DPI, as a PIL font."""
-    from matplotlib import font_manager
-    from PIL import ImageFont
-
-    return ImageFont.truetype(font_manager.findfont("DejaVu Sans"), size=max(1, round(points * _DPI / 72)))
-
-
-def _rgb8(tile) -> np.ndarray:
-    a = np.asarray(tile)
-    if a.dtype != np.uint8 or a.ndim != 3 or a.shape[2] != 3:
-        raise ValueError(f"grid tiles must be (H, W, 3) uint8, got {a.dtype} {a.shape}")
-    return a
-
-
-def table_png(columns: Sequence[str], rows: Sequence[Sequence[str]], *, title: str = "") -> bytes:
-    """The results table drawn as a figure.
-
-    Parameters
-    ----------
-    columns : sequence of str
-        Header cells.
-    rows : sequence of sequences of str
-        Body cells, already formatted (drawn as given: no mathtext).
-    title : str
-        Figure title.
-
-    Returns
-    -------
-    bytes
-        PNG contents: a ruled table, cells left-aligned, columns as wide as their longest cell
-        (drawn with Pillow in matplotlib's DejaVu Sans; a matplotlib table took about 0.6 s).
-    """
-    from PIL import Image, ImageDraw
-
-    font, title_font = _font(7), _font(9)
-    cells = [[str(c) for c in columns], *[[str(c) for c in r] for r in rows]]
-    n_cols = max(len(r) for r in cells)
-    cells = [r + [""] * (n_cols - len(r)) for r in cells]
-    pad, row_h, margin = 6, _GRID_LINE_PX + 8, 16
-    widths = [max(math.ceil(font.getlength(r[j])) for r in cells) + 2 * pad for j in range(n_cols)]
-    title_h = 2 * _GRID_LINE_PX if title else 0
-    table_w = sum(widths)
-    width = max(table_w, math.ceil(title_font.getlength(title))) + 2 * margin
-    height = title_h + row_h * len(cells) + 2 * margin
-    picture = Image.new("RGB", (width, height), (255, 255, 255))
-    draw = ImageDraw.Draw(picture)
-    if title:
-        draw.text((width / 2, margin), title, fill=(0, 0, 0), font=title_font, anchor="ma")
-    x0, y0 = (width - table_w) // 2, margin + title_h
-    edges = np.concatenate([[0], np.cumsum(widths)]) + x0
-    for i, row in enumerate(cells):
-        y = y0 + i * row_h
-        if i == 0:
-            draw.rectangle((edges[0], y, edges[-1], y + row_h), fill=(235, 235, 235))
-        for j, text in enumerate(row):
-            draw.text((edges[j] + pad, y + row_h / 2), text, fill=(0, 0, 0), font=font, anchor="lm")
-    for i in range(len(cells) + 1):
-        draw.line((edges[0], y0 + i * row_h, edges[-1], y0 + i * row_h), fill=(0, 0, 0))
-    for x in edges:
-        draw.line((x, y0, x, y0 + len(cells) * row_h), fill=(0, 0, 0))
-    buffer = io.BytesIO()
-    picture.save(buffer, format="PNG")
-    return buffer.getvalue()
-
-
-def stage_times_png(names: Sequence[str], stages: Sequence[str], seconds, *, title: str = "") -> bytes:
-    """Horizontal stacked bars: median seconds of each render stage, per variant.
-
-    Parameters
-    ----------
-    names : sequence of str
-        Variant names (plain text), one bar each.
-    stages : sequence of str
-        Stage names, one colour each.
-    seconds : (len(names), len(stages)) float array
-        Median seconds per variant and stage, >= 0.
-    title : str
-        Figure title.
-
-    Returns
-    -------
-    bytes
-        PNG contents.
-    """
-    values = np.asarray(seconds, dtype=np.float64).reshape(len(names), len(stages))
-    fig = _figure(8.5, 1.4 + 0.3 * len(names))
-    ax = fig.add_subplot(1, 1, 1)
-    y = np.arange(len(names))
-    left = np.zeros(len(names))
-    for j, stage in enumerate(stages):
-        ax.barh(y, values[:, j], left=left, label=stage)
-        left += values[:, j]
-    ax.set_yticks(y, [n[:48] for n in names], fontsize=7)
-    for label in ax.get_yticklabels():
-        label.set_parse_math(False)
-    ax.invert_yaxis()
-    ax.set_xlabel("seconds per render, median per stage")
-    if title:
-        ax.set_title(title, parse_math=False)
-    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
-    fig.tight_layout()
-    return _png_bytes(fig)
-
-
-def scanline_png(series: Sequence[tuple[str, np.ndarray, np.ndarray, np.ndarray]], *, row: int,
-                 channel: str, reference: str | None = None, title: str = "", log_y: bool = False) -> bytes:
-    """Intensity along one image row (top panel) and its derivative (bottom panel), per variant.
-
-    Parameters
-    ----------
-    series : sequence of (name, x, intensity, derivative)
-        From :func:`raylab.analysis.scanline_profile`, one per variant; (W,) arrays.
-    row : int
-        The image row (for the caption).
-    channel : str
-        ``"luminance"`` or a channel name (for the axis label).
-    reference : str, optional
-        Drawn black and dashed.
-    title : str
-        Figure title.
-    log_y : bool
-        Intensity on a log axis (zeros are not drawn).
-
-    Returns
-    -------
-    bytes
-        PNG contents.
-    """
-    fig = _figure(7.5, 6.0)
-    top = fig.add_subplot(2, 1, 1)
-    bottom = fig.add_subplot(2, 1, 2, sharex=top)
-    for name, x, intensity, derivative in series:
-        style = {"color": "black", "linestyle": "--", "linewidth": 1.4} if name == reference else {"linewidth": 1.0}
-        top.plot(x, intensity, label=name[:48], drawstyle="steps-mid", **style)
-        bottom.plot(x, derivative, drawstyle="steps-mid", **style)
-    if log_y:
-        top.set_yscale("log")
-    # Derivative axis: fit the slopes inside objects, not the steps to and from the
-    # background (zero intensity), which would flatten everything else; they are clipped.
-    inner = []
-    for _, _, intensity, derivative in series:
-        i = np.asarray(intensity, float)
-        lit = i > 0
-        keep = lit.copy()
-        keep[1:] &= lit[:-1]
-        keep[:-1] &= lit[1:]
-        inner.append(np.asarray(derivative, float)[keep])
-    inner = np.concatenate(inner) if inner else np.zeros(0)
-    inner = inner[np.isfinite(inner)]
-    if inner.size:
-        lo, hi = float(inner.min()), float(inner.max())
-        pad = 0.1 * max(hi - lo, 1e-12)
-        bottom.set_ylim(lo - pad, hi + pad)
-    top.set_ylabel(f"linear {channel}")
-    bottom.set_ylabel(f"d {channel} / dx (per pixel)")
-    bottom.set_xlabel(f"pixel column along row {row}")
-    for ax in (top, bottom):
-        ax.grid(True, alpha=0.3)
-    legend = top.legend(fontsize=7, loc="best")
-    for text in legend.get_texts():
-        text.set_parse_math(False)
-    if title:
-        top.set_title(title, parse_math=False)
-    fig.tight_layout()
-    return _png_bytes(fig)
-
-
-def sweep_png(series: dict[str, dict[str, Sequence[float]]], *, x_label: str, metric: str,
-              tick_labels: Sequence[str] | None = None, log_x: bool = False, log_y: bool = True,
-              time: str = "ratio", slopes: dict[str, float] | None = None, title: str = "",
-              time_label: str = "render") -> bytes:
-    """A metric (top) and the render time (bottom) against one grid axis, one line per series.
-
-    Parameters
-    ----------
-    series : dict
-        Series name -> ``{"x", "metric", "seconds", "time_ratio"}`` lists of equal length.
-    x_label, metric : str
-        Axis labels (plain text).
-    tick_labels : sequence of str, optional
-        Categorical levels: ``x`` are then positions ``0..k-1`` labelled with these.
-    log_x, log_y : bool
-        Log axes (``log_y`` applies to the metric; non-positive values are not drawn there,
-        so a reference's zero error disappears).
-    time : {"ratio", "seconds"}
-        Bottom panel: ``time_ratio`` (time over the reference's, log axis, 1 marked) or seconds.
-    slopes : dict, optional
-        Series name -> fitted log-log slope, appended to the legend.
-    title : str
-        Figure title.
-    time_label : str
-        What was timed (``"render"`` or ``"<stage> stage"``), for the bottom axis label.
-
-    Returns
-    -------
-    bytes
-        PNG contents.
-    """
-    slopes = slopes or {}
-    fig = _figure(7.5, 6.4)
-    top = fig.add_subplot(2, 1, 1)
-    bottom = fig.add_subplot(2, 1, 2, sharex=top)
-    for i, (name, s) in enumerate(series.items()):
-        x = np.asarray(s["x"], dtype=np.float64)
-        y = np.asarray(s["metric"], dtype=np.float64)
-        order = np.argsort(x, kind="stable")
-        x, y = x[order], y[order]
-        shown = (y > 0) if log_y else np.isfinite(y)
-        label = name[:48] + (f" (slope {slopes[name]:.2f})" if name in slopes else "")
-        marker = "os^vDPX*<>"[i % 10]
-        top.plot(x[shown], y[shown], marker=marker, markersize=4, linewidth=1.2, label=label)
-        t = np.asarray(s["time_ratio" if time == "ratio" else "seconds"], dtype=np.float64)[order]
-        bottom.plot(x, t, marker=marker, markersize=4, linewidth=1.2)
-    from matplotlib.ticker import FuncFormatter, NullFormatter
-
-    plain = FuncFormatter(lambda v, _: f"{v:g}")
-    if log_y:
-        top.set_yscale("log")
-    if log_x:
-        top.set_xscale("log")
-        if tick_labels is None:  # ticks at the levels themselves, written plainly
-            levels = sorted({float(v) for s in series.values() for v in s["x"] if float(v) > 0})
-            bottom.set_xticks(levels)
-            bottom.xaxis.set_major_formatter(plain)
-            bottom.xaxis.set_minor_formatter(NullFormatter())
-    times = np.concatenate([np.asarray(s["time_ratio" if time == "ratio" else "seconds"], float)
-                            for s in series.values()])
-    times = times[np.isfinite(times) & (times > 0)]
-    if times.size and times.max() / times.min() > 10:
-        bottom.set_yscale("log")
-    bottom.yaxis.set_major_formatter(plain)
-    bottom.yaxis.set_minor_formatter(NullFormatter())
-    if time == "ratio":
-        bottom.axhline(1.0, color="black", linewidth=0.8, linestyle=":")
-        bottom.set_ylabel(f"median {time_label} time / reference's", parse_math=False)
+        a, b = math.log10(lo), math.log10(hi)
+        pad = 0.06 * max(b - a, 0.1)
+        ax.set_xlim(10 ** (a - pad), 10 ** (b + pad))
     else:
-        bottom.set_ylabel(f"median {time_label} time (s)", parse_math=False)
-    top.set_ylabel(f"{metric} against the reference", parse_math=False)
-    bottom.set_xlabel(x_label, parse_math=False)
-    if tick_labels is not None:
-        bottom.set_xticks(range(len(tick_labels)), [str(t) for t in tick_labels])
-        for label in bottom.get_xticklabels():
-            label.set_parse_math(False)
-    for ax in (top, bottom):
-        ax.grid(True, alpha=0.3, which="both")
-    legend = top.legend(fontsize=7, loc="best")
-    for text in legend.get_texts():
-        text.set_parse_math(False)
-    if title:
-        top.set_title(title, parse_math=False)
-    fig.tight_layout()
-    return _png_bytes(fig)
+        pad = 0.06 * max(hi - lo, 0.05 * max(abs(hi), 1e-9))
+        ax.set_xlim(max(lo - pad, 0.0) if lo >= 0 else lo - pad, hi + pad)
 
 
-def blinn_fit_png(phong_exponents: Sequence[float], view_angles_deg: Sequence[float], blinn_exponents,
-                  residual_rms, residual_rms_unfitted, *, domain: str, title: str = "") -> bytes:
-    """Fitted Blinn-Phong exponent over the Phong one (left) and the fit's residuals (right).
+def front_figure(groups: Sequence[tuple[str, Sequence[FrontPoint]]], *, error_label: str):
+    """Error against median time, one panel per group (its own colour), each group's front
+    joined by a line; horizontal bars are the 95% interval of the median time.
 
     Parameters
     ----------
-    phong_exponents : (P,) floats
-        Phong exponents ``n``, one line each.
-    view_angles_deg : (A,) floats
-        View angles (degrees from the normal), the x axis.
-    blinn_exponents, residual_rms, residual_rms_unfitted : (P, A) float arrays
-        From :func:`raylab.analysis.fit_blinn_exponent`: ``n'``, the RMS difference of the
-        lobes with ``n'`` and with ``n' = n``.
-    domain : str
-        The fit's domain of light directions (for the title).
-    title : str
-        Figure title.
+    groups : sequence of (title, points)
+        One entry per reference group, in table order.
+    error_label : str
+        The error metric's axis label.
 
     Returns
     -------
-    bytes
-        PNG contents.
+    fig : Figure
+    notes : list of str
+        Caption notes: log axes, and the numbered points (``"1: name"``) whose labels did not fit.
     """
-    n = np.asarray(phong_exponents, dtype=np.float64)
-    views = np.asarray(view_angles_deg, dtype=np.float64)
-    ratio = np.asarray(blinn_exponents, dtype=np.float64) / n[:, None]
-    fig = _figure(10.0, 4.2)
-    left = fig.add_subplot(1, 2, 1)
-    right = fig.add_subplot(1, 2, 2)
-    for i, exponent in enumerate(n):
-        colour = f"C{i % 10}"
-        left.plot(views, ratio[i], marker="os^vD"[i % 5], color=colour, label=f"Phong n = {exponent:g}")
-        right.plot(views, np.asarray(residual_rms)[i], marker="os^vD"[i % 5], color=colour,
-                   label=f"n = {exponent:g}, fitted n'")
-        right.plot(views, np.asarray(residual_rms_unfitted)[i], marker="os^vD"[i % 5], color=colour,
-                   linestyle=":", label=f"n = {exponent:g}, n' = n")
-    left.axhline(4.0, color="black", linewidth=0.8, linestyle="--", label="n' = 4n (narrow lobe, plane of incidence)")
-    left.set_xlabel("view angle from the normal (degrees)")
-    left.set_ylabel("fitted Blinn-Phong exponent n' / Phong n")
-    left.set_title(f"best Blinn-Phong exponent ({domain} fit)", fontsize=9, parse_math=False)
-    right.set_yscale("log")
-    right.set_xlabel("view angle from the normal (degrees)")
-    right.set_ylabel("RMS difference of the lobes")
-    right.set_title("residual: fitted (solid) vs same exponent (dotted)", fontsize=9)
-    for ax in (left, right):
-        ax.grid(True, alpha=0.3, which="both")
-        ax.legend(fontsize=6, loc="best")
-    if title:
-        fig.suptitle(title, fontsize=10)
-    fig.tight_layout()
-    return _png_bytes(fig)
+    from matplotlib.lines import Line2D
+
+    n = len(groups)
+    cols = 1 if n == 1 else 2 if n <= 4 else 3 if n <= 9 else 4
+    rows = math.ceil(n / cols)
+    height = 6.2 if n == 1 else 0.9 + rows * (3.7 if cols <= 2 else 3.1)
+    notes: list[str] = []
+    with style():
+        fig = new_figure(WIDE_IN, height)
+        axes = fig.subplots(rows, cols, squeeze=False)
+        wrap_at = {1: 110, 2: 60, 3: 38, 4: 28}[cols]
+        kinds = set()
+        for k, (title, points) in enumerate(groups):
+            ax = axes.flat[k]
+            colour = GROUP_COLOURS[k % len(GROUP_COLOURS)]
+            ms = np.array([p.seconds for p in points]) * 1e3
+            lo = np.array([p.low for p in points]) * 1e3
+            hi = np.array([p.high for p in points]) * 1e3
+            err = np.array([p.error for p in points], float)
+            ref = np.array([p.is_reference for p in points])
+            front = np.array([p.on_front for p in points])
+            ax.errorbar(ms, err, xerr=[np.maximum(ms - lo, 0), np.maximum(hi - ms, 0)], fmt="none",
+                        ecolor=colour, elinewidth=1.0, capsize=2.5, alpha=0.8, zorder=2)
+            kinds.add("ci")
+            if len(points) > 1 and front.sum() >= 2:
+                order = np.argsort(ms[front], kind="stable")
+                ax.plot(ms[front][order], err[front][order], color=colour, linewidth=1.6, zorder=1)
+                kinds.add("line")
+            sel = front & ~ref
+            if sel.any():
+                ax.scatter(ms[sel], err[sel], s=36, color=colour, zorder=3)
+                kinds.add("front")
+            sel = ~front & ~ref
+            if sel.any():
+                ax.scatter(ms[sel], err[sel], s=36, facecolor="white", edgecolor=colour, linewidth=1.3, zorder=3)
+                kinds.add("dominated")
+            if ref.any():
+                ax.scatter(ms[ref], err[ref], s=170, marker="*", color=colour, edgecolor="black", linewidth=0.6,
+                           zorder=4)
+                kinds.add("reference")
+            time_scale(ax, lo, hi)
+            note = error_scale(ax, err)
+            if note:
+                notes.append(f"{title}: {note}" if n > 1 else note)
+            ax.set_title(wrap(title, wrap_at), color=colour, loc="left")
+            ax.set_xlabel("median render time (ms)")
+            if k % cols == 0:  # the same metric in every panel: named once per row
+                ax.set_ylabel(wrap(f"{error_label}, against the reference", 50 if rows == 1 else 34))
+        for ax in axes.flat[n:]:
+            ax.set_visible(False)
+            fig.delaxes(ax)
+        handles = []
+        grey = "0.35"
+        if "reference" in kinds:
+            handles.append(Line2D([], [], marker="*", linestyle="none", markersize=13, color=grey,
+                                  markeredgecolor="black", label="reference (error 0)"))
+        if "front" in kinds:
+            handles.append(Line2D([], [], marker="o", linestyle="none", color=grey, label="on its group's front"))
+        if "dominated" in kinds:
+            handles.append(Line2D([], [], marker="o", linestyle="none", markerfacecolor="white",
+                                  markeredgecolor=grey, label="dominated (slower and no better)"))
+        if "line" in kinds:
+            handles.append(Line2D([], [], color=grey, linewidth=1.6, label="the group's front"))
+        if "ci" in kinds:
+            handles.append(Line2D([], [], color=grey, marker="|", markersize=9, linewidth=1.0,
+                                  label="95% interval of the median time"))
+        fig.legend(handles=handles, loc="outside upper center", ncols=len(handles))
+        finish(fig)
+        numbered: list[str] = []
+        for k, (title, points) in enumerate(groups):
+            ax = fig.axes[k]
+            colour = GROUP_COLOURS[k % len(GROUP_COLOURS)]
+            order = sorted(range(len(points)), key=lambda i: (not points[i].is_reference, not points[i].on_front,
+                                                              points[i].seconds))
+            xy = [(points[i].seconds * 1e3, points[i].error) for i in order]
+            texts = [points[i].label for i in order]
+            placed = place(ax, xy, texts)
+            missing = [i for i, ok in zip(order, placed) if not ok]
+            if missing:
+                tags, ids = [], []
+                for i in missing:
+                    numbered.append(points[i].name)
+                    tags.append(str(len(numbered)))
+                    ids.append(i)
+                again = place(ax, [(points[i].seconds * 1e3, points[i].error) for i in ids], tags,
+                              obstacles=[p for p, ok in zip(xy, placed) if not ok])
+                for i, tag, ok in zip(ids, tags, again):
+                    notes.append(f"{tag}: {points[i].name}" if ok else f"(not labelled: {points[i].name})")
+    return fig, notes
 
 
-def spot_polar_png(exponents: Sequence[float], gamma, values, *, half_angles_deg: Sequence[float] | None = None,
-                   cutoff_deg: float = 90.0, title: str = "") -> bytes:
-    """Goniometric diagrams: relative spot intensity against direction, in polar coordinates.
+def place(ax, xy, texts, *, obstacles=()):
+    from raylab.report.labels import place_labels
 
-    Parameters
-    ----------
-    exponents : (E,) floats
-        Spot exponents ``c``, one curve each.
-    gamma : (G,) float array
-        Angles from the spot axis, radians, in [-π, π].
-    values : (E, G) float array
-        Relative intensity, e.g. :func:`raylab.analysis.spot_polar_diagram`.
-    half_angles_deg : (E,) floats, optional
-        Half-intensity angle of each curve, for the legend.
-    cutoff_deg : float
-        The cone half-angle (for the title).
-    title : str
-        Figure title.
+    return place_labels(ax, xy, texts, fontsize=LABEL_PT, obstacles=obstacles)
 
-    Returns
-    -------
-    bytes
-        PNG contents. The spot axis points down (theta = 0 at the bottom), as a lamp.
-    """
-    fig = _figure(6.0, 5.4)
-    ax = fig.add_subplot(1, 1, 1, projection="polar")
-    ax.set_theta_zero_location("S")
-    for i, c in enumerate(exponents):
-        label = f"cos^{c:g}"
-        if half_angles_deg is not None and np.isfinite(half_angles_deg[i]):
-            label += f" (half intensity at {half_angles_deg[i]:.1f} deg)"
-        ax.plot(np.asarray(gamma), np.asarray(values)[i], linewidth=1.5, label=label)
-    ax.set_rmax(1.05)
-    ax.set_rticks([0.25, 0.5, 0.75, 1.0])
-    ax.set_title((title + ": " if title else "") + f"goniometric diagram, cutoff {cutoff_deg:g} deg",
-                 fontsize=9, parse_math=False, pad=14)
-    legend = ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, 0.93))
-    for text in legend.get_texts():
-        text.set_parse_math(False)
-    fig.tight_layout()
-    return _png_bytes(fig)
+
+# ---------------------------------------------------------------------------- stages
+
+
+def stages_figure(names: Sequence[str], stages: Sequence[str], seconds, median, low, high):
+    """Stacked horizontal bars of the median wall-clock seconds per render stage (in ms), one
+    bar per variant, ``other`` the part of the frame no stage timed; the median frame time and
+    its 95% interval are drawn over each bar (a black tick and whisker)."""
+    from matplotlib.lines import Line2D
+
+    values = np.asarray(seconds, float).reshape(len(names), len(stages)) * 1e3
+    labels = [wrap(str(n), 48) for n in names]
+    lines = sum(max(1, lab.count("\n") + 1) for lab in labels)
+    height = 1.5 + 0.19 * lines + 0.12 * len(names)
+    with style():
+        fig = new_figure(WIDE_IN, height)
+        ax = fig.subplots()
+        y = np.arange(len(names))
+        left = np.zeros(len(names))
+        colours = list(GROUP_COLOURS)
+        for j, stage in enumerate(stages):
+            colour = "#c8c8c8" if stage == "other" else colours[j % len(colours)]
+            ax.barh(y, values[:, j], left=left, height=0.7, color=colour, label=stage, zorder=2)
+            left += values[:, j]
+        med = np.asarray(median, float) * 1e3
+        lo, hi = np.asarray(low, float) * 1e3, np.asarray(high, float) * 1e3
+        ax.errorbar(med, y, xerr=[np.maximum(med - lo, 0), np.maximum(hi - med, 0)], fmt="|", color="black",
+                    markersize=16, markeredgewidth=1.6, elinewidth=1.2, capsize=3, zorder=3)
+        ax.set_yticks(y, labels)
+        ax.set_ylim(len(names) - 0.5, -0.5)
+        ax.set_xlim(0, 1.04 * max(float(np.nanmax(np.r_[left, hi])), 1e-6))
+        ax.set_xlabel("median wall-clock time per stage (ms); the stages add up to the frame")
+        ax.grid(True, axis="x")
+        ax.grid(False, axis="y")
+        handles, _ = ax.get_legend_handles_labels()
+        handles.append(Line2D([], [], color="black", marker="|", markersize=12, linewidth=1.2,
+                              label="median frame time, 95% interval"))
+        fig.legend(handles=handles, loc="outside upper center", ncols=min(len(handles), 7))
+        finish(fig)
+    return fig
