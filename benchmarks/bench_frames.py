@@ -210,7 +210,7 @@ def main(argv=None) -> int:
     overhead = {"plain_s": plain_s, "with_transparency_features_s": featured_s, "ratio": featured_s / plain_s}
     print(f"machine: {platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}")
     print(f"{'scene':10s} {'size':>9s} {'backend':>8s} {'frame s':>8s} {'first s':>8s} {'build s':>8s} "
-          f"{'rays s':>7s} {'ratio':>6s} {'Mrays/s':>8s} {'peak MiB':>8s}  stages (thread-seconds)")
+          f"{'rays s':>7s} {'ratio':>6s} {'Mrays/s':>8s} {'peak MiB':>8s}  stages (wall seconds, they add up to the frame)")
     for r in rows:
         stages = " ".join(f"{k}={v:.3f}" for k, v in r["stages_s"].items() if k != "total")
         print(f"{r['scene']:10s} {r['size']:>9s} {r['backend']:>8s} {r['frame_s']:8.3f} {r['first_frame_s']:8.3f} "
