@@ -234,7 +234,7 @@ def sweep_figure(series: dict[str, dict[str, list]], *, x_label: str, metric_lab
         bottom.set_xlabel(x_label)
         fig.legend(handles=handles, loc="outside upper center", ncols=min(len(handles), 3))
         F.finish(fig)
-        if len(value_xy) <= 40:
+        if len(value_xy) <= 16:  # more values than that would bury the lines
             F.place(top, value_xy, value_text)
     return fig, [n for n in notes if n]
 
@@ -403,8 +403,11 @@ def spot_polar_analysis(run: Run, entry: dict[str, Any]) -> Analysis:
 
 
 def spot_polar_figure(exponents, gamma, values, *, half_angles_deg=None, cutoff_deg: float = 90.0):
+    """Polar diagram, the spot's axis pointing down (0 deg at the bottom), angles signed from
+    the axis; a half disc when the cutoff is at most 90 degrees (nothing is lit above)."""
+    half_disc = cutoff_deg <= 90.0
     with F.style():
-        fig = F.new_figure(7.6, 7.4)
+        fig = F.new_figure(10.0, 4.4) if half_disc else F.new_figure(10.0, 7.0)
         ax = fig.add_subplot(1, 1, 1, projection="polar")
         ax.set_theta_zero_location("S")
         for i, c in enumerate(exponents):
@@ -415,10 +418,17 @@ def spot_polar_figure(exponents, gamma, values, *, half_angles_deg=None, cutoff_
                     color=F.GROUP_COLOURS[i % len(F.GROUP_COLOURS)])
         ax.set_rmax(1.05)
         ax.set_rticks([0.25, 0.5, 0.75, 1.0])
-        ax.set_rlabel_position(112.5)
-        ax.set_thetagrids(range(0, 360, 45))
-        ax.set_title(f"spot intensity cos^c(gamma), cutoff {cutoff_deg:g} deg", pad=18)
-        fig.legend(loc="outside lower center", ncols=1)
+        angles = list(range(-90, 91, 30)) if half_disc else list(range(-135, 181, 45))
+        ax.set_thetagrids(angles if half_disc else [a % 360 for a in angles], [f"{a}°" for a in angles])
+        if half_disc:
+            ax.set_thetamin(-90)
+            ax.set_thetamax(90)
+            ax.set_rlabel_position(-90)
+        else:
+            ax.set_rlabel_position(112.5)
+        ax.set_title(f"spot intensity cos^c(gamma) against the angle from its axis, cutoff {cutoff_deg:g} deg",
+                     pad=14)
+        fig.legend(loc="outside right center", ncols=1)
         F.finish(fig)
     return fig
 

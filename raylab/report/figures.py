@@ -504,16 +504,22 @@ def front_figure(groups: Sequence[tuple[str, Sequence[FrontPoint]]], *, error_la
                     tags.append(str(len(numbered)))
                     ids.append(i)
                 again = place(ax, [(points[i].seconds * 1e3, points[i].error) for i in ids], tags,
-                              obstacles=[p for p, ok in zip(xy, placed) if not ok])
-                for i, tag, ok in zip(ids, tags, again):
-                    notes.append(f"{tag}: {points[i].name}" if ok else f"(not labelled: {points[i].name})")
+                              rings=FAR_RINGS)
+                unlabelled = [points[i].name for i, ok in zip(ids, again) if not ok]
+                notes.extend(f"{tag}: {points[i].name}" for i, tag, ok in zip(ids, tags, again) if ok)
+                if unlabelled:
+                    notes.append("too crowded to label (see the table): " + ", ".join(unlabelled))
     return fig, notes
 
 
-def place(ax, xy, texts, *, obstacles=()):
-    from raylab.report.labels import place_labels
+#: Rings of the second, numbered pass: short labels may sit further out, on a leader line.
+FAR_RINGS = (5, 13, 24, 38, 56, 78, 104, 134)
 
-    return place_labels(ax, xy, texts, fontsize=LABEL_PT, obstacles=obstacles)
+
+def place(ax, xy, texts, *, obstacles=(), rings=None):
+    from raylab.report.labels import RINGS, place_labels
+
+    return place_labels(ax, xy, texts, fontsize=LABEL_PT, obstacles=obstacles, rings=rings or RINGS)
 
 
 # ---------------------------------------------------------------------------- stages

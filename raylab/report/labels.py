@@ -53,7 +53,8 @@ def _segment_hits(p, q, box) -> bool:
 
 
 def place_labels(ax, xy: Sequence[tuple[float, float]], texts: Sequence[str | None], *, fontsize: float,
-                 color="black", obstacles: Sequence[tuple[float, float]] = ()) -> list[bool]:
+                 color="black", obstacles: Sequence[tuple[float, float]] = (),
+                 rings: Sequence[float] = RINGS) -> list[bool]:
     """Annotate points of ``ax`` with ``texts`` where they fit; the figure's layout must be final.
 
     Parameters
@@ -68,6 +69,8 @@ def place_labels(ax, xy: Sequence[tuple[float, float]], texts: Sequence[str | No
     color : colour or sequence of colours
     obstacles : sequence of (x, y)
         More points (data coordinates) whose markers the labels must not cover.
+    rings : sequence of float
+        Distances to try, pixels (beyond the second, with a leader line).
 
     Returns
     -------
@@ -97,13 +100,13 @@ def place_labels(ax, xy: Sequence[tuple[float, float]], texts: Sequence[str | No
         probe.remove()
         w, h = ext.width, ext.height
         choice = None
-        for ring in RINGS:
+        for ring in rings:
             for ux, uy, ha, va in DIRECTIONS:
                 dx, dy = ux * ring, uy * ring
                 box = _box(px, py, dx, dy, ha, va, w, h)
                 inside = (box[0] >= frame.x0 + PAD and box[2] <= frame.x1 - PAD
                           and box[1] >= frame.y0 + PAD and box[3] <= frame.y1 - PAD)
-                leader = ring > RINGS[1]
+                leader = ring > rings[1]
                 end = (min(max(px, box[0]), box[2]), min(max(py, box[1]), box[3]))
                 if inside and _clear(box, boxes) and not (
                         leader and any(_segment_hits((px, py), end, b) for b in boxes[n_markers:])):
@@ -116,11 +119,12 @@ def place_labels(ax, xy: Sequence[tuple[float, float]], texts: Sequence[str | No
             continue
         dx, dy, ha, va, box, ring = choice
         arrow = ({"arrowstyle": "-", "color": "0.45", "linewidth": 0.7, "shrinkA": 0, "shrinkB": 3}
-                 if ring > RINGS[1] else None)
+                 if ring > rings[1] else None)
         ax.annotate(text, (float(x), float(y)), xycoords="data", xytext=(dx * scale, dy * scale),
                     textcoords="offset points",
                     ha=ha, va=va, fontsize=fontsize, color=colour, parse_math=False, arrowprops=arrow,
-                    annotation_clip=False, zorder=6)
+                    annotation_clip=False, zorder=6,
+                    bbox={"boxstyle": "square,pad=0.05", "facecolor": "white", "edgecolor": "none", "alpha": 0.75})
         boxes.append(box)
         placed.append(True)
     return placed

@@ -167,11 +167,13 @@ def _card(run: Run, row: dict[str, Any]) -> str:
         bits.append("on the front")
     name = str(row["variant"])
     cls = "card reference" if row["is_reference"] else "card"
-    return (f'<div class="{cls}"><div class="vname">{name_html(name)}</div><div class="pair">'
+    error_map = ("" if row["is_reference"] else  # a reference's map is 0 everywhere: not shown
+                 f'<a href="{esc(stem)}.error.png"><img src="{esc(stem)}.error.png" width="{w}" height="{h}" '
+                 f'alt="FLIP error map of {esc(name)}"></a>')
+    return (f'<div class="{cls}" style="width: {(2 * w + 6 if error_map else w) + 18}px">'
+            f'<div class="vname">{name_html(name)}</div><div class="pair">'
             f'<a href="{esc(stem)}.png"><img src="{esc(stem)}.png" width="{w}" height="{h}" '
-            f'alt="render of {esc(name)}"></a>'
-            f'<a href="{esc(stem)}.error.png"><img src="{esc(stem)}.error.png" width="{w}" height="{h}" '
-            f'alt="FLIP error map of {esc(name)}"></a></div>'
+            f'alt="render of {esc(name)}"></a>{error_map}</div>'
             f'<div class="cap">{esc(", ".join(bits))}</div></div>')
 
 
@@ -188,7 +190,8 @@ def _images_section(run: Run) -> str:
     body = f'<div class="groups">{"".join(parts)}</div>' if several else "".join(parts)
     return ('<section id="images"><h2>Images and error maps</h2>'
             '<p class="caption">Each variant\'s render (sRGB) and its FLIP error map against its reference '
-            "(magma colour map: black 0 to white 1), shown enlarged by whole pixels; click for the file. "
+            "(magma colour map: black 0 to white 1; a reference has none, its error is 0), shown enlarged by "
+            "whole pixels; click for the file. "
             "Caption: the error metric, the median time and its 95% interval. "
             + ("One box per reference group, its reference first (blue frame)." if several else "")
             + "</p>" + body + "</section>")

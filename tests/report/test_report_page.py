@@ -91,8 +91,9 @@ def test_declared_figures_in_order_each_once(written):
                     "figures/scanline_profile_2.png", "figures/spot_polar_3.png"]
     rows = json.loads((synthetic / "table.json").read_text())["rows"]
     images = [s for s in page.imgs if not s.startswith("figures/")]
-    expected = [f"{r['stem']}{suffix}" for r in rows for suffix in (".png", ".error.png")]
-    assert sorted(images) == sorted(expected)  # every render and error map, once each
+    expected = [f"{r['stem']}.png" for r in rows] + [f"{r['stem']}.error.png" for r in rows
+                                                      if not r["is_reference"]]
+    assert sorted(images) == sorted(expected)  # every render and error map (a reference's is 0) once
     assert page.tables == 2  # the stability table and the results table, once each
     assert "data:image" not in text  # images are files, not embedded
     for stem in ("front", "stages", "sweep_0", "spot_polar_3"):
