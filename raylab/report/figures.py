@@ -169,9 +169,9 @@ def _plain_formatter():
             lo, hi = self.axis.get_view_interval() if self.axis is not None else (-math.inf, math.inf)
             lo, hi = min(lo, hi), max(lo, hi)
             shown = [v for v in finite if lo - 1e-9 * span <= v <= hi + 1e-9 * span and abs(v) > self.tiny]
-            for sig in range(1, 7):  # distinct, and each label the tick's value (1.33 stays 1.33)
+            for sig in range(1, 7):  # distinct, each label within 0.1% of its tick (1.33 stays 1.33)
                 if len({num(v, sig) for v in shown}) == len(set(shown)) and all(
-                        abs(float(num(v, sig)) - v) <= 1e-6 * abs(v) for v in shown):
+                        abs(float(num(v, sig)) - v) <= 1e-3 * abs(v) for v in shown):
                     self.sig = sig
                     break
             else:
