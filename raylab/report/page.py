@@ -228,7 +228,8 @@ def _results_section(run: Run) -> tuple[str, list[str]]:
     stages = run.stage_names()
     metric_cols = run.metric_names
     extra = ["mask_pixels"] if any("mask_pixels" in r for r in run.rows) else []
-    columns = [Cell("variant", "name"), "group (reference)", "on its group's front", "≈ same cost as",
+    columns = [Cell("variant", "name"), Cell("group (reference)", "text"), "on its group's front",
+               Cell("≈ same cost as", "text"),
                *[Cell(m + (" (error metric)" if m == metric else "")) for m in metric_cols],
                *(["mask pixels"] if extra else []), "median time (ms)", "95% CI (ms)", "timed renders",
                "CI within ±5%", "first call (ms)", *[f"{s} (ms)" for s in stages]]
@@ -240,7 +241,7 @@ def _results_section(run: Run) -> tuple[str, list[str]]:
         cells = [Cell(name_html(r["variant"]), "name", raw=True),
                  Cell(name_html(run.group_title(group)), "text", raw=True),
                  Cell("● front" if r["on_front"] else "", "front" if r["on_front"] else ""),
-                 Cell(", ".join(same), "text"),
+                 _same_cell(same),
                  *[fmt(r[m]) for m in metric_cols],
                  *[fmt(r.get(k, "")) for k in extra],
                  fmt_ms(r["seconds_median"]), f"{fmt_ms(r['seconds_ci_low'])}–{fmt_ms(r['seconds_ci_high'])}",
@@ -288,9 +289,25 @@ def _notes(run: Run) -> list[str]:
             "same group whose intervals overlap.")
     late = [str(r["variant"]) for r in run.rows if not r["seconds_converged"]]
     if late:
-        notes.append(f"{len(late)} variant(s) ran out of budget before their interval reached the target "
-                     f"(column 'CI within ±5%'): {', '.join(late)}.")
+        which = (f"all {len(late)} variants" if len(late) == len(run.rows) else
+                 f"{len(late)} variant(s): {_some(late)}")
+        notes.append(f"The time budget ran out before the interval reached the target for {which} "
+                     "(column 'CI within ±5%': their intervals are wider; the load of the machine may have varied).")
     return notes
+
+
+def _some(names: list[str], shown: int = 8) -> str:
+    """The first ``shown`` names, then how many more."""
+    more = len(names) - shown
+    return ", ".join(names[:shown]) + (f" and {more} more" if more > 0 else "")
+
+
+def _same_cell(labels: list[str]) -> Cell:
+    """'≈ same cost as': up to 3 labels, then how many more (all of them in the cell's tooltip)."""
+    if len(labels) <= 3:
+        return Cell(", ".join(labels), "text")
+    shown = esc(", ".join(labels[:3])) + f" and {len(labels) - 3} more"
+    return Cell(f'<span title="{esc(", ".join(labels))}">{shown}</span>', "text", raw=True)
 
 
 def _provenance_section(run: Run) -> str:

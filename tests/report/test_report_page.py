@@ -131,6 +131,9 @@ def test_results_table_columns(written):
     marked = re.findall(r'<tr(?: class="([^"]*)")?>', text.split('id="results-table"')[1].split("<tbody>")[1].split("</tbody>")[0])
     assert [("front" in c.split()) for c in marked] == [r["on_front"] for r in rows]
     assert [("reference" in c.split()) for c in marked] == [r["is_reference"] for r in rows]
+    # '≈ same cost' as table.json says: the hostile variant and distance 2's reference (label 'exact')
+    hostile_row = text.split(H.name_html(HOSTILE))[-1].split("</tr>")[0]
+    assert '<td class="text">exact</td>' in hostile_row
     # median and interval in ms, from the synthetic seconds
     assert "<td>10</td><td>9.5–10.5</td>" in text
 
