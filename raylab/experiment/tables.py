@@ -100,7 +100,7 @@ def build_table(experiment: Experiment, run_dir: Path) -> dict[str, Any]:
             row["same_cost_as"] = [members[j]["variant"] for j in range(len(members))
                                    if j != i and same_cost(intervals[i], intervals[j])]
         errors = [_number(r[err]) if err else math.nan for r in members]
-        front = noise_aware_front([iv.low for iv in intervals], [iv.high for iv in intervals], errors)
+        front = noise_aware_front(intervals, errors)
         for row, on in zip(members, front):
             row["on_front"] = bool(on and err is not None)
         group_list.append({"reference": reference, "variants": [r["variant"] for r in members],

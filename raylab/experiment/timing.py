@@ -5,7 +5,8 @@ median of 2-3 renders is noise. Here every variant of one comparison is rendered
 (A B C, then B C A, ...: drifting load hits them alike), at least ``min_repeats`` times, then
 until the distribution-free confidence interval of its median lies within ``target`` of the
 median, or ``max_repeats`` renders, or ``budget_seconds`` of timed rendering (whichever comes
-first). Two variants whose intervals overlap are the same cost within noise.
+first). Two variants whose intervals overlap, or whose medians differ by less than that
+target, are the same cost within noise.
 
 The interval is the order-statistic one (Hahn & Meeker, *Statistical Intervals*, 1991, §5.2):
 with ``n`` sorted samples, ``[x_(k), x_(n+1-k)]`` covers the true median with probability
@@ -16,13 +17,14 @@ such interval reaches 95%: the whole range is returned with the coverage it has.
 
 from __future__ import annotations
 
+import gc
 import math
 import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-__all__ = ["MedianInterval", "TimedVariant", "median_interval", "same_cost", "time_interleaved"]
+__all__ = ["SAME_COST_TOLERANCE", "MedianInterval", "TimedVariant", "median_interval", "same_cost", "time_interleaved"]
 
 
 @dataclass(frozen=True)
@@ -74,9 +76,17 @@ def median_interval(samples, confidence: float = 0.95) -> MedianInterval:
     return MedianInterval(median, xs[k - 1], xs[n - k], coverage, n)
 
 
-def same_cost(a: MedianInterval, b: MedianInterval) -> bool:
-    """Whether two medians are indistinguishable: their intervals overlap."""
-    return a.low <= b.high and b.low <= a.high
+#: Relative difference of two medians below which they are the same cost whatever their
+#: intervals say: the precision the timing aims for (``target``), so a report never ranks two
+#: variants by a difference smaller than what it claims to resolve.
+SAME_COST_TOLERANCE = 0.05
+
+
+def same_cost(a: MedianInterval, b: MedianInterval, tolerance: float = SAME_COST_TOLERANCE) -> bool:
+    """Whether two medians are indistinguishable: their intervals overlap, or they differ by at
+    most ``tolerance`` (relative to the larger)."""
+    overlap = a.low <= b.high and b.low <= a.high
+    return overlap or abs(a.median - b.median) <= tolerance * max(a.median, b.median)
 
 
 @dataclass
@@ -122,6 +132,21 @@ def time_interleaved(frames: Mapping[str, Callable[[], Any]], *, min_repeats: in
     active = list(frames)
     spent = dict.fromkeys(frames, 0.0)
     rotation = 0
+    gc_was_enabled = gc.isenabled()
+    gc.collect()
+    gc.disable()  # as timeit does: a collection landing in one render is noise, not its cost
+    try:
+        _rounds(frames, out, active, spent, rotation, min_repeats, max_repeats, budget_seconds, target,
+                confidence, clock, keep)
+    finally:
+        if gc_was_enabled:
+            gc.enable()
+    return out
+
+
+def _rounds(frames, out, active, spent, rotation, min_repeats, max_repeats, budget_seconds, target, confidence,
+            clock, keep):
+    """The rounds of :func:`time_interleaved`, until no variant is left active."""
     while active:
         order = active[rotation % len(active):] + active[: rotation % len(active)]
         rotation += 1
@@ -149,4 +174,3 @@ def time_interleaved(frames: Mapping[str, Callable[[], Any]], *, min_repeats: in
             else:
                 still.append(name)
         active = still
-    return out

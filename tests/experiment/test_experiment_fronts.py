@@ -5,34 +5,50 @@ import math
 import pytest
 
 from raylab.experiment.fronts import dominates, noise_aware_front
+from raylab.experiment.timing import MedianInterval
+
+
+def T(low, median, high):
+    return MedianInterval(median, low, high, 0.95, 6)
 
 
 def test_dominance_by_hand():
-    fast_good = (1.0, 1.1, 0.1)
-    slow_bad = (2.0, 2.2, 0.2)
+    fast_good = (T(1.0, 1.05, 1.1), 0.1)
+    slow_bad = (T(2.0, 2.1, 2.2), 0.2)
     assert dominates(fast_good, slow_bad) and not dominates(slow_bad, fast_good)
     # same cost within noise (overlapping intervals): the lower error wins, whatever the medians say
-    a, b = (1.0, 1.5, 0.1), (1.4, 1.6, 0.2)
+    a, b = (T(1.0, 1.45, 1.5), 0.1), (T(1.4, 1.42, 1.6), 0.2)
     assert dominates(a, b) and not dominates(b, a)
     # same cost, same error: neither
-    assert not dominates((1.0, 1.5, 0.1), (1.4, 1.6, 0.1))
+    assert not dominates((T(1.0, 1.2, 1.5), 0.1), (T(1.4, 1.5, 1.6), 0.1))
     # clearly faster but worse: neither
-    assert not dominates((1.0, 1.1, 0.3), (2.0, 2.1, 0.1)) and not dominates((2.0, 2.1, 0.1), (1.0, 1.1, 0.3))
-    assert not dominates((1.0, 1.1, math.nan), (2.0, 2.1, 0.5))
+    assert not dominates((T(1.0, 1.05, 1.1), 0.3), (T(2.0, 2.05, 2.1), 0.1))
+    assert not dominates((T(2.0, 2.05, 2.1), 0.1), (T(1.0, 1.05, 1.1), 0.3))
+    assert not dominates((T(1.0, 1.05, 1.1), math.nan), (T(2.0, 2.05, 2.1), 0.5))
+
+
+def test_medians_within_five_percent_are_the_same_cost_even_with_tight_intervals():
+    # disjoint intervals but 3% apart: below what the timing resolves, so ordered by error only
+    a, b = (T(0.999, 1.0, 1.001), 0.3), (T(1.029, 1.03, 1.031), 0.1)
+    assert dominates(b, a) and not dominates(a, b)
+    # 10% apart with disjoint intervals: clearly faster
+    c = (T(1.099, 1.1, 1.101), 0.0)
+    assert not dominates(c, a) and not dominates(a, c)
 
 
 def test_front_keeps_noise_equal_variants_apart_only_by_error():
     # three variants whose times all overlap: only the lowest error survives
-    assert noise_aware_front([1.0, 1.05, 0.98], [1.2, 1.25, 1.1], [0.3, 0.1, 0.2]) == [False, True, False]
+    times = [T(1.0, 1.1, 1.2), T(1.05, 1.15, 1.25), T(0.98, 1.0, 1.1)]
+    assert noise_aware_front(times, [0.3, 0.1, 0.2]) == [False, True, False]
     # a clearly cheaper, worse variant stays on the front beside the exact one
-    assert noise_aware_front([1.0, 3.0], [1.1, 3.3], [0.2, 0.0]) == [True, True]
+    assert noise_aware_front([T(1.0, 1.05, 1.1), T(3.0, 3.1, 3.3)], [0.2, 0.0]) == [True, True]
 
 
 def test_front_refuses_bad_intervals():
     with pytest.raises(ValueError):
-        noise_aware_front([1.0], [0.5], [0.1])
+        noise_aware_front([T(1.0, 0.7, 0.5)], [0.1])
     with pytest.raises(ValueError):
-        noise_aware_front([1.0, 2.0], [1.5], [0.1, 0.2])
+        noise_aware_front([T(1.0, 1.1, 1.2), T(2.0, 2.1, 2.2)], [0.1])
 
 
 def test_two_reference_groups_give_two_fronts(synthetic_table):

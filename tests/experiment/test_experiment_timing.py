@@ -116,7 +116,21 @@ def test_two_variants_of_equal_cost_are_marked_same_cost():
     assert not same_cost(timed["a"].interval, timed["b"].interval)
 
 
-def test_same_cost_is_interval_overlap():
+def test_same_cost_is_interval_overlap_or_five_percent():
     a = MedianInterval(1.0, 0.9, 1.1, 0.95, 6)
     assert same_cost(a, MedianInterval(1.2, 1.1, 1.3, 0.95, 6))  # touching
     assert not same_cost(a, MedianInterval(1.3, 1.15, 1.4, 0.95, 6))
+    tight = MedianInterval(1.0, 0.999, 1.001, 0.95, 6)
+    assert same_cost(tight, MedianInterval(1.04, 1.039, 1.041, 0.95, 6))  # 1.04 / 1.0: within 5%
+    assert not same_cost(tight, MedianInterval(1.06, 1.059, 1.061, 0.95, 6))
+
+
+def test_garbage_collection_is_off_during_the_timed_rounds():
+    import gc
+
+    states = []
+    frames = SyntheticFrames({"a": 0.01}, sigma=0.0, seed=0)
+    call = frames.frame("a")
+    time_interleaved({"a": lambda: states.append(gc.isenabled()) or call()}, min_repeats=3, max_repeats=3,
+                     budget_seconds=1.0, clock=frames.clock)
+    assert states == [False, False, False] and gc.isenabled()
