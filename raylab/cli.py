@@ -204,7 +204,8 @@ def _run_command(args) -> int:
 
 
 def _report_command(args) -> int:
-    """``raylab report``: (re)write the report of every run under RESULTS_DIR, and its index."""
+    """``raylab report``: (re)write the report of every run under RESULTS_DIR, and the index its
+    reports link to (RESULTS_DIR's, or for one run folder the results root two levels up)."""
     from raylab.report import find_runs, write_index, write_report
 
     root = Path(args.results_dir)
@@ -213,8 +214,9 @@ def _report_command(args) -> int:
         raise UserError(f"report: no run folder (with config.resolved.json and table.json) under {root}")
     for run_dir in runs:
         print(write_report(run_dir))
-    if runs != [root]:  # a folder of runs, not one run folder
-        print(f"index: {write_index(root)}")
+    # a lone run folder is results/<experiment>/<run_id>: its report links ../../index.html
+    index_root = root.parent.parent if runs == [root] else root
+    print(f"index: {write_index(index_root)}")
     return 0
 
 

@@ -398,9 +398,10 @@ def test_report_writes_each_report_and_the_index_of_a_folder_of_runs(tmp_path, c
 
     written.clear()
     indexed.clear()
-    assert cli.main(["report", str(runs[0])]) == 0  # a run folder itself: its report, no index
-    assert written == [runs[0]] and indexed == []
-    assert capsys.readouterr().out.splitlines() == [str(runs[0] / "report.html")]
+    # a run folder itself: its report, and the index two levels up that its report links to
+    assert cli.main(["report", str(runs[0])]) == 0
+    assert written == [runs[0]] and indexed == [(tmp_path,)]
+    assert capsys.readouterr().out.splitlines() == [str(runs[0] / "report.html"), f"index: {tmp_path / 'index.html'}"]
 
 
 def test_report_without_runs_is_one_line_exit_2(tmp_path, capsys, monkeypatch):
@@ -411,7 +412,8 @@ def test_report_without_runs_is_one_line_exit_2(tmp_path, capsys, monkeypatch):
 
 
 def test_run_then_report_of_the_run_folder_end_to_end(tmp_path, capsys):
-    """The real runner and report through the CLI (no index involved: --no-report, then one run folder)."""
+    """The real runner and report through the CLI: --no-report writes no index; reporting the run
+    folder writes the index its report links to (results/index.html)."""
     scene = _scene(tmp_path)
     exp = tmp_path / "exp.toml"
     exp.write_text(textwrap.dedent(f"""
@@ -443,5 +445,6 @@ def test_run_then_report_of_the_run_folder_end_to_end(tmp_path, capsys):
     assert not (run_dir / "report.html").exists() and not (results / "index.html").exists()
 
     assert cli.main(["report", str(run_dir)]) == 0
-    assert capsys.readouterr().out.splitlines() == [str(run_dir / "report.html")]
-    assert (run_dir / "report.html").is_file() and not (results / "index.html").exists()
+    assert capsys.readouterr().out.splitlines() == [str(run_dir / "report.html"), f"index: {results / 'index.html'}"]
+    assert (run_dir / "report.html").is_file() and (results / "index.html").is_file()
+    assert 'href="../../index.html"' in (run_dir / "report.html").read_text()
