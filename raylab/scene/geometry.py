@@ -17,19 +17,28 @@ config file or key (the config layer adds those).
 
 from __future__ import annotations
 
-import math
-import numbers
 import os
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
-from typing import Callable, Protocol, runtime_checkable
+from typing import Callable
 
 import numpy as np
 import trimesh
 
+from raylab.scene.shape import (
+    AnalyticSurface,
+    GeometryError,
+    Shape,
+    area_weighted_vertex_normals,
+    int_in_range,
+    positive_float,
+    positive_vector,
+    shape_bounds,
+    unit_rows,
+)
 from raylab.scene.teapot import make_teapot
-from raylab.vectors import max_abs, norm
+from raylab.vectors import norm
 
 __all__ = [
     "GeometryError",
@@ -56,97 +65,6 @@ __all__ = [
 ]
 
 
-class GeometryError(ValueError):
-    """A mesh cannot be built or loaded; the message says why.
-
-    The message names neither the config file nor the key: the config layer adds them.
-    """
-
-
-# --------------------------------------------------------------------------------------
-# Shape
-# --------------------------------------------------------------------------------------
-
-
-@runtime_checkable
-class AnalyticSurface(Protocol):
-    """A surface with an exact outward normal at any point near it."""
-
-    def normal(self, points: np.ndarray) -> np.ndarray:
-        """(..., 3) object-space points near the surface -> (..., 3) unit outward normals."""
-        ...
-
-
-@dataclass(frozen=True)
-class Shape:
-    """A triangle mesh in object space, with its analytic form when it has one.
-
-    Attributes
-    ----------
-    name : str
-        Builder or file name ("sphere", "teapot", "bunny", file stem...).
-    vertices : (V, 3) float64
-        Object-space positions. Read-only array.
-    faces : (F, 3) int32
-        Vertex indices, counter-clockwise seen from outside: the geometric normal
-        ``(v1 - v0) x (v2 - v0)`` points outward. Read-only array.
-    vertex_normals : (V, 3) float64
-        Unit shading normals. A row is zero only where the normal is undefined: a vertex in no
-        face of nonzero area (possible only for meshes loaded from files: unreferenced vertices,
-        or vertices only in degenerate faces). Read-only array.
-    analytic : AnalyticSurface or None
-        Exact surface of a primitive (its ``normal`` is the "exact" shading normal), or None
-        for tessellated data (teapot, bunny, files).
-    """
-
-    name: str
-    vertices: np.ndarray
-    faces: np.ndarray
-    vertex_normals: np.ndarray
-    analytic: AnalyticSurface | None
-
-    def __post_init__(self):
-        vertices = np.array(self.vertices, dtype=np.float64)
-        faces = np.array(self.faces, dtype=np.int32)
-        normals = np.array(self.vertex_normals, dtype=np.float64)
-        if vertices.ndim != 2 or vertices.shape[1] != 3:
-            raise GeometryError(f"vertices must have shape (V, 3), got {vertices.shape}.")
-        if faces.ndim != 2 or faces.shape[1] != 3:
-            raise GeometryError(f"faces must have shape (F, 3), got {faces.shape}.")
-        if normals.shape != vertices.shape:
-            raise GeometryError(
-                f"vertex_normals must have the shape of vertices {vertices.shape}, got {normals.shape}."
-            )
-        for array in (vertices, faces, normals):
-            array.setflags(write=False)
-        object.__setattr__(self, "vertices", vertices)
-        object.__setattr__(self, "faces", faces)
-        object.__setattr__(self, "vertex_normals", normals)
-
-
-def shape_bounds(shape: Shape) -> np.ndarray:
-    """Axis-aligned bounding box of a shape's vertices.
-
-    Parameters
-    ----------
-    shape : Shape
-
-    Returns
-    -------
-    (2, 3) float64 — ``[min_xyz, max_xyz]`` in object space.
-
-    Notes
-    -----
-    Unreferenced vertices (possible only in loaded files) count too.
-    """
-    return np.stack([shape.vertices.min(axis=0), shape.vertices.max(axis=0)])
-
-
-# --------------------------------------------------------------------------------------
-# Numeric helpers
-# --------------------------------------------------------------------------------------
-
-
 def _as_points(points) -> tuple[np.ndarray, np.dtype]:
     """Points as float64 (..., 3) and the output dtype (float32 stays float32)."""
     array = np.asarray(points)
@@ -155,100 +73,6 @@ def _as_points(points) -> tuple[np.ndarray, np.dtype]:
     if array.ndim < 1 or array.shape[-1] != 3:
         raise ValueError(f"points must have shape (..., 3), got {array.shape}.")
     return array, out_dtype
-
-
-def _normalize_rows(v: np.ndarray, fallback) -> np.ndarray:
-    """Unit rows of ``v`` (..., 3); rows that are exactly zero become ``fallback``.
-
-    The rows are first divided by their largest absolute component, so that no finite input
-    overflows or underflows (``|v|`` of 1e200 or 1e-200 still gives a unit vector).
-    """
-    scale = max_abs(v)[..., None]  # (per column: numpy's length-3 reductions are slow)
-    zero = scale == 0.0
-    scaled = v / np.where(zero, 1.0, scale)
-    length = norm(scaled)[..., None]
-    unit = scaled / np.where(zero, 1.0, length)
-    return np.where(zero, np.asarray(fallback, dtype=np.float64), unit)
-
-
-def area_weighted_vertex_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
-    """Vertex normals as the area-weighted mean of the adjacent face normals.
-
-    Parameters
-    ----------
-    vertices : (V, 3) float array
-    faces : (F, 3) int array, indices into ``vertices``; winding gives the normal's side.
-
-    Returns
-    -------
-    (V, 3) float64 — unit rows, except zero rows for vertices in no face of nonzero area
-    (unreferenced vertices, or only in degenerate faces), where no normal is defined.
-
-    Notes
-    -----
-    ``n_v = normalize(sum_f (v1 - v0) x (v2 - v0))`` over the faces f around v: the cross product
-    is twice the face area times the unit face normal, so the mean is area-weighted. Zero-area
-    faces contribute nothing. Where the sum cancels (``|sum| <= 1e-9 sum |cross|``: the vertex
-    lies only on pairs of coincident faces of opposite winding, as on 22 vertices of the bunny),
-    the unit normal of its largest adjacent face is used instead.
-
-    References
-    ----------
-    Max (1999), Weights for computing vertex normals from facet normals, J. Graphics Tools 4(2).
-    """
-    vertices = np.asarray(vertices, dtype=np.float64)
-    faces = np.asarray(faces, dtype=np.int64)
-    count = len(vertices)
-    if len(faces) == 0:
-        return np.zeros_like(vertices)
-    v0, v1, v2 = (vertices[faces[:, k]] for k in range(3))
-    cross = np.cross(v1 - v0, v2 - v0)
-    area2 = np.linalg.norm(cross, axis=-1)
-    corner_vertex = faces.ravel()
-    sums = np.zeros_like(vertices)
-    for axis in range(3):
-        sums[:, axis] = np.bincount(corner_vertex, weights=np.repeat(cross[:, axis], 3), minlength=count)
-    magnitude = np.bincount(corner_vertex, weights=np.repeat(area2, 3), minlength=count)
-    cancelled = (np.linalg.norm(sums, axis=-1) <= 1e-9 * magnitude) & (magnitude > 0.0)
-    if cancelled.any():
-        # largest adjacent face per vertex: sort corners by (vertex, area), keep each vertex's last
-        corner_face = np.repeat(np.arange(len(faces)), 3)
-        order = np.lexsort((np.repeat(area2, 3), corner_vertex))
-        last = np.r_[corner_vertex[order][1:] != corner_vertex[order][:-1], True]
-        largest = np.zeros(count, dtype=np.int64)
-        largest[corner_vertex[order][last]] = corner_face[order][last]
-        sums[cancelled] = cross[largest[cancelled]]
-    sums[magnitude == 0.0] = 0.0
-    return _normalize_rows(sums, (0.0, 0.0, 0.0))
-
-
-# --------------------------------------------------------------------------------------
-# Argument validation
-# --------------------------------------------------------------------------------------
-
-
-def _positive_float(name: str, value) -> float:
-    if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise GeometryError(f"{name} must be a positive number, got {value!r}.")
-    value = float(value)
-    if not math.isfinite(value) or value <= 0.0:
-        raise GeometryError(f"{name} must be a positive finite number, got {value!r}.")
-    return value
-
-
-def _int_in_range(name: str, value, low: int, high: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
-        raise GeometryError(f"{name} must be an integer in {low}..{high}, got {value!r}.")
-    value = int(value)
-    if not low <= value <= high:
-        raise GeometryError(f"{name} must be an integer in {low}..{high}, got {value}.")
-    return value
-
-
-def _positive_vector(name: str, value, length: int) -> tuple[float, ...]:
-    if isinstance(value, (str, bytes)) or not hasattr(value, "__len__") or len(value) != length:
-        raise GeometryError(f"{name} must be a list of {length} positive numbers, got {value!r}.")
-    return tuple(_positive_float(f"{name}[{k}]", item) for k, item in enumerate(value))
 
 
 # --------------------------------------------------------------------------------------
@@ -284,7 +108,7 @@ class Sphere:
         [[0.0, 0.0, 1.0]]
         """
         p, dtype = _as_points(points)
-        return _normalize_rows(p, (0.0, 1.0, 0.0)).astype(dtype, copy=False)
+        return unit_rows(p, (0.0, 1.0, 0.0)).astype(dtype, copy=False)
 
     def signed_distance(self, points):
         """``|p| − r`` (negative inside), float64: the surface the ``exact`` mode refines onto."""
@@ -380,7 +204,7 @@ class Cylinder:
         rho = np.hypot(x, z)
         cap = np.abs(np.abs(y) - 0.5 * self.height) <= np.abs(rho - self.radius)
         radial = np.stack([x, np.zeros_like(x), z], axis=-1)
-        radial = _normalize_rows(radial, (1.0, 0.0, 0.0))
+        radial = unit_rows(radial, (1.0, 0.0, 0.0))
         cap_normal = np.zeros_like(p)
         cap_normal[..., 1] = np.where(y >= 0.0, 1.0, -1.0)
         return np.where(cap[..., None], cap_normal, radial).astype(dtype, copy=False)
@@ -418,9 +242,9 @@ class Torus:
         """
         p, dtype = _as_points(points)
         radial = np.stack([p[..., 0], np.zeros(p.shape[:-1]), p[..., 2]], axis=-1)
-        centre_direction = _normalize_rows(radial, (1.0, 0.0, 0.0))
+        centre_direction = unit_rows(radial, (1.0, 0.0, 0.0))
         offset = p - self.major_radius * centre_direction
-        return _normalize_rows(offset, (0.0, 1.0, 0.0)).astype(dtype, copy=False)
+        return unit_rows(offset, (0.0, 1.0, 0.0)).astype(dtype, copy=False)
 
     def signed_distance(self, points):
         """``hypot(hypot(x, z) − R, y) − r`` (negative inside the tube), float64."""
@@ -456,10 +280,10 @@ def make_sphere(radius: float = 1.0, subdivisions: int = 3) -> Shape:
     ----------
     ``trimesh.creation.icosphere``.
     """
-    radius = _positive_float("radius", radius)
-    subdivisions = _int_in_range("subdivisions", subdivisions, 0, 8)
+    radius = positive_float("radius", radius)
+    subdivisions = int_in_range("subdivisions", subdivisions, 0, 8)
     mesh = trimesh.creation.icosphere(subdivisions=subdivisions, radius=1.0)
-    normals = _normalize_rows(np.asarray(mesh.vertices, dtype=np.float64), (0.0, 1.0, 0.0))
+    normals = unit_rows(np.asarray(mesh.vertices, dtype=np.float64), (0.0, 1.0, 0.0))
     return Shape("sphere", radius * normals, np.asarray(mesh.faces), normals, Sphere(radius))
 
 
@@ -483,9 +307,9 @@ def make_uv_sphere(radius: float = 1.0, segments: int = 32, rings: int = 16) -> 
     ``f = 2 pi j / segments``. Vertex normals are the exact ``p / r``. No seam vertices are
     duplicated (no texture coordinates are needed).
     """
-    radius = _positive_float("radius", radius)
-    segments = _int_in_range("segments", segments, 3, 4096)
-    rings = _int_in_range("rings", rings, 2, 4096)
+    radius = positive_float("radius", radius)
+    segments = int_in_range("segments", segments, 3, 4096)
+    rings = int_in_range("rings", rings, 2, 4096)
     theta = np.pi * np.arange(1, rings) / rings
     phi = 2.0 * np.pi * np.arange(segments) / segments
     t, f = np.meshgrid(theta, phi, indexing="ij")
@@ -525,8 +349,8 @@ def make_plane(size: tuple[float, float] = (1.0, 1.0), segments: int = 1) -> Sha
     -----
     Spans ``x in [-sx/2, sx/2]``, ``z in [-sz/2, sz/2]``; faces are counter-clockwise seen from +y.
     """
-    sx, sz = _positive_vector("size", size, 2)
-    segments = _int_in_range("segments", segments, 1, 4096)
+    sx, sz = positive_vector("size", size, 2)
+    segments = int_in_range("segments", segments, 1, 4096)
     n = segments + 1
     x = np.linspace(-0.5 * sx, 0.5 * sx, n)
     z = np.linspace(-0.5 * sz, 0.5 * sz, n)
@@ -553,7 +377,7 @@ def make_box(size: tuple[float, float, float] = (1.0, 1.0, 1.0)) -> Shape:
     Shape named "box", analytic :class:`Box`; 24 vertices (4 per face, so each vertex normal is
     its face's normal) and 12 faces.
     """
-    size = _positive_vector("size", size, 3)
+    size = positive_vector("size", size, 3)
     half = 0.5 * np.asarray(size)
     corners = np.array([[-1.0, -1.0], [1.0, -1.0], [1.0, 1.0], [-1.0, 1.0]])
     vertices, normals, faces = [], [], []
@@ -592,9 +416,9 @@ def make_cylinder(radius: float = 0.5, height: float = 1.0, sections: int = 32) 
     (normals ``±y``; each cap is a fan around its centre vertex), so the mesh is closed only
     once vertices are merged by position.
     """
-    radius = _positive_float("radius", radius)
-    height = _positive_float("height", height)
-    sections = _int_in_range("sections", sections, 3, 65536)
+    radius = positive_float("radius", radius)
+    height = positive_float("height", height)
+    sections = int_in_range("sections", sections, 3, 65536)
     phi = 2.0 * np.pi * np.arange(sections) / sections
     ring = np.stack([np.cos(phi), np.zeros(sections), np.sin(phi)], axis=-1)
     top, bottom = 0.5 * height, -0.5 * height
@@ -653,14 +477,14 @@ def make_torus(
     ``(cos t cos f, sin t, cos t sin f)``. Every quad is a planar isosceles trapezoid, so the
     mesh volume is exactly ``m sin(2pi/m) R (n/2) r^2 sin(2pi/n)`` (-> ``2 pi^2 R r^2``).
     """
-    major = _positive_float("major_radius", major_radius)
-    minor = _positive_float("minor_radius", minor_radius)
+    major = positive_float("major_radius", major_radius)
+    minor = positive_float("minor_radius", minor_radius)
     if minor >= major:
         raise GeometryError(
             f"minor_radius ({minor}) must be smaller than major_radius ({major}) for a ring torus."
         )
-    m = _int_in_range("major_sections", major_sections, 3, 4096)
-    n = _int_in_range("minor_sections", minor_sections, 3, 4096)
+    m = int_in_range("major_sections", major_sections, 3, 4096)
+    n = int_in_range("minor_sections", minor_sections, 3, 4096)
     f = 2.0 * np.pi * np.arange(m) / m
     t = 2.0 * np.pi * np.arange(n) / n
     ff, tt = np.meshgrid(f, t, indexing="ij")  # vertex (i, k) has index i * n + k
@@ -811,7 +635,7 @@ def _shape_from_parts(name: str, parts) -> Shape:
     normals = area_weighted_vertex_normals(vertices, faces)
     file_normals = np.concatenate(normals_list)
     usable = np.all(np.isfinite(file_normals), axis=1) & np.any(file_normals != 0.0, axis=1)
-    normals[usable] = _normalize_rows(file_normals[usable], (0.0, 1.0, 0.0))
+    normals[usable] = unit_rows(file_normals[usable], (0.0, 1.0, 0.0))
     return Shape(name, vertices, faces, normals, None)
 
 

@@ -12,12 +12,11 @@ from __future__ import annotations
 import json
 from functools import lru_cache
 from importlib import resources
-from typing import TYPE_CHECKING
 
 import numpy as np
 
-if TYPE_CHECKING:  # geometry imports this module: import it back only inside make_teapot
-    from raylab.scene.geometry import Shape
+from raylab.scene.shape import GeometryError, Shape, area_weighted_vertex_normals, int_in_range
+
 
 __all__ = [
     "load_teapot_patches",
@@ -178,9 +177,8 @@ def make_teapot(subdivisions: int = 8) -> Shape:
     ----------
     Crow (1987), The Origins of the Teapot, IEEE CG&A 7(1).
     """
-    from raylab.scene.geometry import GeometryError, Shape, _int_in_range, area_weighted_vertex_normals
 
-    n = _int_in_range("subdivisions", subdivisions, 1, 64)
+    n = int_in_range("subdivisions", subdivisions, 1, 64)
     control, _ = load_teapot_patches()
     patches = len(control)
     grid = np.linspace(0.0, 1.0, n + 1)
