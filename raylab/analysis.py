@@ -11,6 +11,9 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import minimize_scalar
 
+from raylab.numerics import float_dtype
+from raylab.shading.spot import cone_factor
+
 __all__ = [
     "LUMINANCE_REC709",
     "BlinnFit",
@@ -25,10 +28,6 @@ LUMINANCE_REC709 = (0.2126, 0.7152, 0.0722)
 """Relative luminance weights of linear Rec.709 / sRGB primaries (ITU-R BT.709-6, Y row)."""
 
 _CHANNELS = {"r": 0, "g": 1, "b": 2}
-
-
-def _float_dtype(x):
-    return np.float32 if x.dtype == np.float32 else np.float64
 
 
 def scanline_profile(image, row=None, *, channel="luminance"):
@@ -86,7 +85,7 @@ def scanline_profile(image, row=None, *, channel="luminance"):
         row = height // 2
     if not -height <= int(row) < height:
         raise ValueError(f"row {row} out of range for an image of height {height}")
-    dtype = _float_dtype(image)
+    dtype = float_dtype(image)
     pixels = image[int(row)].astype(dtype, copy=False)
     if channel == "luminance":
         intensity = pixels @ np.asarray(LUMINANCE_REC709, dtype=dtype)
@@ -162,8 +161,10 @@ def goniometric_intensity(gamma, exponent, cutoff_deg=90.0):
     The clamp keeps a cone wider than 90° from emitting negative light; ``0^0 = 1``, so
     ``c = 0`` is a uniform source inside the cone. Its power over the sphere is
     ``2π (1 - cos^{c+1} δ) / (c + 1)`` for ``δ <= 90°``.
-    This is the course's spot; OpenGL's (``max(v·d, 0)^exponent``, cutoff 180 = no spot)
-    lives in ``raylab.shading.models``.
+    This is the course's spot, :func:`raylab.shading.spot.cone_factor` (the renderer's ``cone``
+    model) on ``cos γ``; OpenGL's (``max(v·d, 0)^exponent``, cutoff 180 = no spot) lives in
+    ``raylab.shading.models``. Angles are read through their cosine, so ``γ`` and ``γ ± 2π``
+    are the same direction.
 
     References
     ----------
@@ -177,20 +178,16 @@ def goniometric_intensity(gamma, exponent, cutoff_deg=90.0):
     """
     if not 0.0 <= float(cutoff_deg) <= 180.0:
         raise ValueError(f"cutoff_deg must lie in [0, 180]; got {cutoff_deg!r}")
-    gamma_arr = np.asarray(gamma)
-    exp_arr = np.asarray(exponent)
-    if np.any(exp_arr < 0):
+    if np.any(np.asarray(exponent) < 0):
         raise ValueError("spot exponent c must be >= 0")
-    weak = [x if isinstance(x, (float, int)) else np.asarray(x) for x in (gamma, exponent)]
-    dtype = np.float32 if np.result_type(*weak) == np.float32 else np.float64
-    gamma_arr = gamma_arr.astype(dtype, copy=False)
-    exp_arr = exp_arr.astype(dtype, copy=False)
-    cutoff = np.radians(float(cutoff_deg))
-    with np.errstate(invalid="ignore"):
-        lobe = np.maximum(np.cos(gamma_arr), 0) ** exp_arr
-        out = np.where(np.abs(gamma_arr) < cutoff, lobe, 0)
-        out = np.where(np.isnan(gamma_arr), np.nan, out)
-    return out.astype(dtype, copy=False)
+    dtype = float_dtype(gamma, exponent)
+    gamma = np.asarray(gamma).astype(dtype, copy=False)
+    with np.errstate(invalid="ignore"):  # cos(±inf) = NaN, read as outside the cone
+        cos_gamma = np.cos(gamma)
+    # γ < δ as cos γ > cos δ, both cosines by the same function (so γ = δ is on the boundary)
+    cos_cutoff = np.cos(np.radians(np.asarray(cutoff_deg, dtype=np.float64))).astype(dtype)
+    out = cone_factor(cos_gamma, np.asarray(exponent).astype(dtype, copy=False), cutoff_deg, cos_cutoff)
+    return np.where(np.isnan(gamma), dtype.type(np.nan), out)
 
 
 def spot_polar_diagram(exponents, gamma, cutoff_deg=90.0):

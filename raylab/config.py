@@ -42,13 +42,32 @@ __all__ = [
 
 SHADING_MODES = ("flat", "gouraud", "phong", "exact")
 TRANSMISSION_MODES = ("blend", "snell", "fresnel")
-SPECULAR_CHOICES = ("blinn-phong", "phong")
-ATTENUATION_CHOICES = ("opengl", "none", "inverse-square", "clamped-polynomial")
-SPOT_CHOICES = ("opengl", "cone")
 BACKEND_CHOICES = ("auto", "packets", "embreex")
 PRECISION_CHOICES = ("float32", "float64")
 FRESNEL_CHOICES = ("exact", "schlick")
 PROJECTION_CHOICES = PROJECTIONS  # camera.projection
+
+
+def _model_names(family: str) -> tuple[str, ...]:
+    """The valid names of a model family (``"specular"``, ``"attenuation"``, ``"spot"``): the
+    shading registries' (:mod:`raylab.shading.registry`), read when a scene is checked."""
+    from raylab.shading.attenuation import ATTENUATION
+    from raylab.shading.specular import SPECULAR
+    from raylab.shading.spot import SPOT
+
+    return {"specular": SPECULAR, "attenuation": ATTENUATION, "spot": SPOT}[family].names
+
+
+_CHOICE_FAMILIES = {"SPECULAR_CHOICES": "specular", "ATTENUATION_CHOICES": "attenuation", "SPOT_CHOICES": "spot"}
+
+
+def __getattr__(name):
+    """``SPECULAR_CHOICES``, ``ATTENUATION_CHOICES``, ``SPOT_CHOICES``: the registries' names,
+    looked up on use (importing the config does not import the models and numba)."""
+    if name in _CHOICE_FAMILIES:
+        return _model_names(_CHOICE_FAMILIES[name])
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
 
 #: Bytes per sample the renderer may hold at once for a full frame (image + accumulators).
 BYTES_PER_PIXEL = 3 * 4 + 3 * 8
@@ -377,9 +396,9 @@ def _light_model(t: _Table) -> LightModel:
         ambient=t.color("ambient", d.ambient),
         local_viewer=t.boolean("local_viewer", d.local_viewer),
         two_side=t.boolean("two_side", d.two_side),
-        specular=t.choice("specular", SPECULAR_CHOICES, d.specular),
-        attenuation=t.choice("attenuation", ATTENUATION_CHOICES, d.attenuation),
-        spot=t.choice("spot", SPOT_CHOICES, d.spot),
+        specular=t.choice("specular", _model_names("specular"), d.specular),
+        attenuation=t.choice("attenuation", _model_names("attenuation"), d.attenuation),
+        spot=t.choice("spot", _model_names("spot"), d.spot),
     )
     t.done()
     return model
@@ -604,11 +623,10 @@ def _object(t: _Table, index: int, base_dir: Path) -> SceneObject:
     if shading == "exact" and shape.analytic is None:
         raise t.error("shading", shading, f"shape '{shape.name}' has no analytic normal; use flat, gouraud or phong")
     lighting = t.sub("lighting")
-    specular = lighting.choice("specular", SPECULAR_CHOICES, None) if lighting.has("specular") else None
-    attenuation = (
-        lighting.choice("attenuation", ATTENUATION_CHOICES, None) if lighting.has("attenuation") else None
+    specular, attenuation, spot = (
+        lighting.choice(family, _model_names(family), None) if lighting.has(family) else None
+        for family in ("specular", "attenuation", "spot")
     )
-    spot = lighting.choice("spot", SPOT_CHOICES, None) if lighting.has("spot") else None
     lighting.done()
     t.done()
     return SceneObject(

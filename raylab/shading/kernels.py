@@ -1,41 +1,36 @@
-"""A compiled execution of :func:`raylab.shading.opengl.light_terms` (numba).
+"""The compiled execution of :func:`raylab.shading.opengl.light_terms` (numba), and of the
+renderer's shadowed sum and Snell refraction.
 
-One model, two executions: the pure numpy functions of :mod:`raylab.shading.models`
-stay the only statement of each model; this module runs the *same* formulas, in the
-same order and the same dtype, so the renderer does not pay numpy's temporaries. Points go
-in blocks of ``_BLOCK`` (structure of arrays, in cache) through three passes per light:
-geometry (``wi``, attenuation, the spot cosine, ``N·L``, the lobe's cosine: no ``pow``, so
-LLVM vectorises it, and SIMD division and square root round exactly as the scalar ones),
-the powers (``pow`` only where its value is used), and the terms. Splitting the one
-per-point loop this way halved the kernel's time on scene (a) with identical values
-(``bench_shading.py``: 24 -> 15 ms for 512² points, two lights, one thread).
-``lighting_compiled`` runs every light of an object in one call; ``light_terms_compiled``
-one light, blocks in parallel. Everything that does not depend on the point
-(the light position or direction, the normalised spot axis, ``cos(cutoff)``, the
-coefficients, the products ``a_cm·a_cli``, ``d_cm·d_cli``, ``s_cm·s_cli``) is computed
-once per call by the numpy functions themselves (``_normalize``, ``_cos_deg``,
-``ambient``) and handed to the kernel. ``tests/shading/test_shading_kernels.py`` checks
-the kernel against :func:`~raylab.shading.opengl.light_terms` on random inputs and on
-every edge case (points at the light, ``N·L = 0`` exactly, ``0^0``, ``0·inf``, cutoffs 0,
-90 and 180, infinite and NaN inputs).
+One model, two executions: each model is stated once, in its module, as a numpy function and
+as small scalar compiled functions beside it (:mod:`raylab.shading.registry` describes the
+records); this module holds no model formula. It runs the models' scalar functions, in the
+order and the dtype of the numpy statements, so the renderer does not pay numpy's
+temporaries. Points go in blocks of ``_BLOCK`` (structure of arrays, in cache) through three
+passes per light: geometry (``wi``, attenuation, the spot cosine, ``N·L``, the specular lobe's
+cosine: no ``pow``, so LLVM vectorises it, and SIMD division and square root round exactly as
+the scalar ones), the powers (the spot and the specular value, ``pow`` only where its value is
+used), and the terms. The passes reach each model through the registry's generated
+dispatchers (``code`` -> the model's function), with the OpenGL defaults (code 0 of every
+family) specialised. ``lighting_compiled`` runs every light of an object in one call;
+``light_terms_compiled`` one light, blocks in parallel. Everything that does not depend on the
+point (the light position or direction, the normalised spot axis, ``cos(cutoff)``, the
+coefficients, the products ``a_cm·a_cli``, ``d_cm·d_cli``, ``s_cm·s_cli``, a specular model's
+normalisation factor) is computed once per call by the numpy functions themselves and handed to
+the kernel. ``tests/shading/test_shading_kernels.py`` checks the kernels against
+:func:`~raylab.shading.opengl.light_terms` on random inputs and on every edge case;
+``tests/shading/test_model_registry.py`` checks every registered model alone. Measured
+figures: ``benchmarks/README.md`` (``bench_shading.py``).
 
-Mirrored edge-case semantics (see the numpy functions for their reasons):
+Edge-case semantics are the house numerics' (:mod:`raylab.numerics`): the kernel applies the
+limit direction once to the vectors that can be infinite (``n``, ``wo``, Phong's ``R``); the
+others (``wi``, ``h``, the spot axis) are finite by construction, so their dot products are
+plain sums, in numpy's order.
 
-- ``_normalize``: scale by the largest component first; a zero vector gives the zero
-  vector and length 0; an infinite component gives the limit direction and length
-  ``inf``; a NaN component gives the zero vector and length NaN.
-- ``_dot``: a vector with an infinite component (and no NaN) is read as its limit
-  direction. The kernel applies that once to the vectors that can be infinite (``n``,
-  ``wo``, Phong's ``R``); the others (``wi``, ``h``, the spot axis) are finite by
-  construction, so their dot products are plain sums, in numpy's order.
-- ``_term(k, x) = 0`` where ``k == 0`` or ``x == 0``, else ``k·x`` (``0·inf := 0``).
-- ``_pow_clamped``: the base is clamped to ``<= 1`` first; ``pow`` is C's (``0^0 = 1``,
-  ``NaN^0 = 1``); ``np.maximum`` / ``np.minimum`` propagate NaN.
-
-Numba pitfalls handled here: float32 stays float32 only if every constant is float32, so
-the constants (0, 1 included) come from the ``prm`` array of the working dtype; the
-kernel uses ``error_model="numpy"`` so ``1 / 0`` gives ``inf`` instead of raising.
-Compiled once per dtype (float32, float64) and cached on disk (``cache=True``).
+Numba pitfalls handled here: float32 stays float32 only if every constant is float32, so the
+constants (0, 1 included) come from the ``prm`` array of the working dtype; ``error_model=
+"numpy"`` so ``1 / 0`` gives ``inf`` instead of raising. The kernels called from Python are
+compiled once per dtype and cached on disk, keyed on the registry's fingerprint (see
+:mod:`raylab.shading.registry`: a model edited elsewhere recompiles them).
 """
 
 from __future__ import annotations
@@ -47,19 +42,18 @@ from typing import NamedTuple
 import numba
 import numpy as np
 
-from raylab.shading.models import (
-    ATTENUATION_METHODS,
-    SPECULAR_METHODS,
-    SPOT_METHODS,
-    _cos_deg,
-    _float_dtype,
-    _method,
-    _normalize,
-    ambient,
-)
+from raylab.numerics import JIT, cos_deg, float_dtype, limit_scalar, maximum_scalar, normalize, normalize_scalar
+from raylab.numerics import term_scalar
+from raylab.shading.attenuation import ATTENUATION
+from raylab.shading.models import ambient
 from raylab.shading.opengl import GLLight, GLMaterial
+from raylab.shading.registry import fingerprint
+from raylab.shading.specular import SPECULAR
+from raylab.shading.spot import SPOT
+from raylab.shading.transparency import check_eta
 
 __all__ = [
+    "FINGERPRINT",
     "LightingGroup",
     "light_terms_compiled",
     "lighting_compiled",
@@ -68,17 +62,19 @@ __all__ = [
     "shadowed_sum_compiled",
 ]
 
-#: Integer codes of the model variants the kernel implements.
-_SPECULAR_CODES = {"blinn-phong": 0, "phong": 1}
-_ATTENUATION_CODES = {"opengl": 0, "clamped-polynomial": 1, "inverse-square": 2, "none": 3}
-_SPOT_CODES = {"opengl": 0, "cone": 1}
+#: The registry's fingerprint: a closure variable of every cached kernel (its cache key).
+FINGERPRINT = fingerprint(SPECULAR, ATTENUATION, SPOT)
 
-# A model added to a method table without a compiled twin must fail loudly, not silently.
-for _codes, _table in ((_SPECULAR_CODES, SPECULAR_METHODS), (_ATTENUATION_CODES, ATTENUATION_METHODS),
-                       (_SPOT_CODES, SPOT_METHODS)):
-    if set(_codes) != set(_table):
-        raise ImportError(f"raylab.shading.kernels has no kernel for {sorted(set(_table) ^ set(_codes))}")
-del _codes, _table
+#: ``np.maximum`` of two scalars; the name ``raylab._geometry_kernels`` imports.
+_maximum = maximum_scalar
+
+# The models' scalar functions by code (the registry's generated dispatchers).
+_specular_cosine = SPECULAR.dispatcher("cosine", "n0, n1, n2, wx, wy, wz, v0, v1, v2, cos_theta_i, zero, one")
+_specular_value = SPECULAR.dispatcher("value", "c, cos_theta_i, shininess, factor, zero, one")
+_attenuation = ATTENUATION.dispatcher("scalar", "d, kc, kl, kq, zero, one")
+_spot = SPOT.dispatcher("scalar", "cos_gamma, exponent, cos_cutoff, not_a_spot, zero, one")
+if (SPECULAR.code("blinn-phong"), ATTENUATION.code("opengl"), SPOT.code("opengl")) != (0, 0, 0):
+    raise ImportError("the OpenGL defaults must be code 0 of their families (_light_block specialises them)")
 
 # Layout of the per-call parameter vector ``prm`` (working dtype).
 _ZERO, _ONE = 0, 1
@@ -88,92 +84,20 @@ _EXPONENT, _COS_CUTOFF = 8, 9
 _KC, _KL, _KQ = 10, 11, 12
 _SHININESS = 13
 _CA, _CD, _CS = 14, 17, 20  # 3 each: a_cm·a_cli, d_cm·d_cli, s_cm·s_cli
-_NPRM = 23
+_SPECULAR_FACTOR = 23  # the specular model's normalisation (1 if it has none)
+_NPRM = 24
 
-#: Batches smaller than this run on one thread (measured: 10 points take 8 us on one thread,
-#: 0.1 - 1.7 ms on two, the second core being busy with other work).
+#: Batches smaller than this run on one thread: waking the thread pool costs more than a small
+#: batch (figures: benchmarks/README.md, "Shading").
 _PARALLEL_FROM = 16384
-
-_JIT = dict(cache=True, nogil=True, fastmath=False, error_model="numpy")
-
-
-@numba.njit(**_JIT)
-def _maximum(x, lo):
-    """``np.maximum(x, lo)``: NaN propagates."""
-    return x if (x > lo or x != x) else lo
-
-
-@numba.njit(**_JIT)
-def _pow_clamped(base, exponent, zero, one):
-    """``models._pow_clamped``: ``min(base, 1) ** exponent`` (NaN propagates), C's ``pow``.
-
-    ``x ** 0 = 1`` for every ``x`` (NaN included) in C and numpy: that case skips the call.
-    """
-    if exponent == zero:
-        return one
-    return (one if base > one else base) ** exponent
-
-
-@numba.njit(**_JIT)
-def _term(k, x, zero):
-    """``models._term``: ``k·x`` with ``0·inf := 0``."""
-    return zero if (k == zero or x == zero) else k * x
-
-
-@numba.njit(**_JIT)
-def _limit(x, y, z, zero, one):
-    """``models._limit_direction`` on one vector."""
-    if not (math.isinf(x) or math.isinf(y) or math.isinf(z)):
-        return x, y, z
-    if x != x or y != y or z != z:
-        return x, y, z
-    lx = (one if x > zero else -one) if math.isinf(x) else zero
-    ly = (one if y > zero else -one) if math.isinf(y) else zero
-    lz = (one if z > zero else -one) if math.isinf(z) else zero
-    r = math.sqrt(lx * lx + ly * ly + lz * lz)
-    if r < one:
-        r = one
-    return lx / r, ly / r, lz / r
-
-
-@numba.njit(**_JIT)
-def _normalize1(x, y, z, zero, one):
-    """``models._normalize`` on one vector: (unit x, y, z, length)."""
-    ax, ay, az = abs(x), abs(y), abs(z)
-    if ax != ax or ay != ay or az != az:
-        m = ax + ay + az  # NaN, as np.max gives
-    else:
-        m = ax
-        if ay > m:
-            m = ay
-        if az > m:
-            m = az
-    if m > zero:
-        ux, uy, uz = x / m, y / m, z / m
-    else:
-        ux, uy, uz = zero, zero, zero
-    if math.isinf(m):
-        ux = ((one if x > zero else -one) if math.isinf(x) else zero)
-        uy = ((one if y > zero else -one) if math.isinf(y) else zero)
-        uz = ((one if z > zero else -one) if math.isinf(z) else zero)
-    r = math.sqrt(ux * ux + uy * uy + uz * uz)
-    if r > zero:
-        ux, uy, uz = ux / r, uy / r, uz / r
-    else:
-        ux, uy, uz = zero, zero, zero
-    length = m * r
-    if math.isinf(m):
-        length = m
-    return ux, uy, uz, length
-
 
 #: Points per block of the structure-of-arrays passes (their scratch stays in the L1/L2 cache).
 _BLOCK = 1024
 
 
-@numba.njit(**_JIT)
+@numba.njit(**JIT)
 def _pass_geometry(px, py, pz, nx, ny, nz, vx, vy, vz, prm, directional, has_specular, spec_code, att_code,
-                   spot_code, w_att, w_gamma, w_inside, w_cos_i, w_lobe, w_spec):
+                   w_att, w_gamma, w_cos_i, w_lobe, w_spec):
     """Pass 1, every point: attenuation, the spot cosine, N·L and the specular lobe's cosine.
 
     ``n`` and ``v`` come limited (``_pass_limits``, once per block for every light).
@@ -185,7 +109,6 @@ def _pass_geometry(px, py, pz, nx, ny, nz, vx, vy, vz, prm, directional, has_spe
     one = prm[_ONE]
     lx, ly, lz = prm[_LIGHT], prm[_LIGHT + 1], prm[_LIGHT + 2]
     ax, ay, az = prm[_AXIS], prm[_AXIS + 1], prm[_AXIS + 2]
-    cos_cutoff = prm[_COS_CUTOFF]
     kc, kl, kq = prm[_KC], prm[_KL], prm[_KQ]
     for i in range(px.shape[0]):
         # -- wi, d and attenuation
@@ -193,21 +116,11 @@ def _pass_geometry(px, py, pz, nx, ny, nz, vx, vy, vz, prm, directional, has_spe
             wx, wy, wz = lx, ly, lz
             att = one
         else:
-            wx, wy, wz, d = _normalize1(lx - px[i], ly - py[i], lz - pz[i], zero, one)
-            d = abs(d)
-            if att_code == 2:  # inverse-square
-                att = one / (d * d)
-            elif att_code == 3:  # none
-                att = d if d != d else one
-            else:  # opengl, clamped-polynomial
-                att = one / (kc + _term(kl, d, zero) + _term(kq, d * d, zero))
-                if att_code == 1 and att > one:
-                    att = one
+            wx, wy, wz, d = normalize_scalar(lx - px[i], ly - py[i], lz - pz[i], zero, one)
+            att = _attenuation(att_code, abs(d), kc, kl, kq, zero, one)
         w_att[i] = att
-        # -- spot, with wl = -wi (wl and the axis are finite: _dot without the limit)
-        cos_gamma = -wx * ax + -wy * ay + -wz * az
-        w_inside[i] = cos_gamma >= cos_cutoff if spot_code == 0 else cos_gamma > cos_cutoff  # cone: strict
-        w_gamma[i] = _maximum(cos_gamma, zero)
+        # -- the spot cosine, with wl = -wi (wl and the axis are finite: a plain sum)
+        w_gamma[i] = -wx * ax + -wy * ay + -wz * az
         # -- Lambert and the specular lobe's cosine (its power only where the lobe is lit)
         n0, n1, n2 = nx[i], ny[i], nz[i]  # limited by _pass_limits
         cos_theta_i = n0 * wx + n1 * wy + n2 * wz  # n limited, wi finite
@@ -215,50 +128,41 @@ def _pass_geometry(px, py, pz, nx, ny, nz, vx, vy, vz, prm, directional, has_spe
         lobe = False
         cos_s = zero
         if has_specular and cos_theta_i > zero:  # else f_spec = 0, whatever the lobe (GL's f_i)
-            v0, v1, v2 = vx[i], vy[i], vz[i]  # limited by _pass_limits
-            if spec_code == 0:  # blinn-phong
-                hx, hy, hz, h_len = _normalize1(wx + v0, wy + v1, wz + v2, zero, one)
-                lobe = h_len > zero
-                cos_s = _maximum(n0 * hx + n1 * hy + n2 * hz, zero)
-            else:  # phong: R = 2 (n·wi) n - wi
-                c2 = cos_theta_i + cos_theta_i  # 2 * dot, exactly
-                rx, ry, rz = _limit(c2 * n0 - wx, c2 * n1 - wy, c2 * n2 - wz, zero, one)  # c2 * n may overflow
-                lobe = True
-                cos_s = _maximum(rx * v0 + ry * v1 + rz * v2, zero)
+            lobe, cos_s = _specular_cosine(spec_code, n0, n1, n2, wx, wy, wz, vx[i], vy[i], vz[i], cos_theta_i,
+                                           zero, one)
         w_lobe[i] = lobe
         w_spec[i] = cos_s
 
 
-@numba.njit(**_JIT)
-def _pass_powers(prm, evaluate_spot, w_att, w_gamma, w_inside, w_lobe, w_spec):
-    """Pass 2: the spot and specular powers, only where their value is used.
+@numba.njit(**JIT)
+def _pass_powers(prm, spec_code, spot_code, not_a_spot, w_att, w_gamma, w_cos_i, w_lobe, w_spec):
+    """Pass 2: the spot factor and the specular value, only where their value is used.
 
     Leaves ``scale = att·spot`` in ``w_att`` and ``f_spec`` in ``w_spec``.
     """
     zero = prm[_ZERO]
     one = prm[_ONE]
     exponent = prm[_EXPONENT]
+    cos_cutoff = prm[_COS_CUTOFF]
     shininess = prm[_SHININESS]
+    factor = prm[_SPECULAR_FACTOR]
     for i in range(w_att.shape[0]):
-        if evaluate_spot:
-            spot = _pow_clamped(w_gamma[i], exponent, zero, one) if w_inside[i] else zero
-        else:  # opengl, not a spot
-            spot = one
-        scale = _term(w_att[i], spot, zero)
+        spot = _spot(spot_code, w_gamma[i], exponent, cos_cutoff, not_a_spot, zero, one)
+        scale = term_scalar(w_att[i], spot, zero)
         w_att[i] = scale
         f_spec = zero
-        if w_lobe[i] and scale != zero:  # scale = 0: every term is 0, NaN included (_term)
-            f_spec = _pow_clamped(w_spec[i], shininess, zero, one)
+        if w_lobe[i] and scale != zero:  # scale = 0: every term is 0, NaN included (term)
+            f_spec = _specular_value(spec_code, w_spec[i], w_cos_i[i], shininess, factor, zero, one)
         w_spec[i] = f_spec
 
 
-@numba.njit(**_JIT)
+@numba.njit(**JIT)
 def _pass_terms(prm, w_att, w_cos_i, w_spec, a0, a1, a2, d0, d1, d2):
     """Pass 3: the ambient (``a0``-``a2``) and diffuse + specular (``d0``-``d2``) terms, one
     contiguous row per channel (structure of arrays: LLVM vectorises the loop only when each
-    output is a 1-d contiguous array; rows of a 2-d slice kept it scalar, 3x slower).
+    output is a 1-d contiguous array; rows of a 2-d slice kept it scalar).
 
-    ``scale = 0`` needs no branch: ``_term(0, x) = 0`` for every ``x``, NaN included.
+    ``scale = 0`` needs no branch: ``term(0, x) = 0`` for every ``x``, NaN included.
     """
     zero = prm[_ZERO]
     ca0, ca1, ca2 = prm[_CA], prm[_CA + 1], prm[_CA + 2]
@@ -266,81 +170,198 @@ def _pass_terms(prm, w_att, w_cos_i, w_spec, a0, a1, a2, d0, d1, d2):
     cs0, cs1, cs2 = prm[_CS], prm[_CS + 1], prm[_CS + 2]
     for i in range(w_att.shape[0]):
         scale = w_att[i]
-        t_diffuse = _term(scale, _maximum(w_cos_i[i], zero), zero)
-        t_specular = _term(scale, w_spec[i], zero)
-        a0[i] = _term(scale, ca0, zero)
-        a1[i] = _term(scale, ca1, zero)
-        a2[i] = _term(scale, ca2, zero)
-        d0[i] = _term(t_diffuse, cd0, zero) + _term(t_specular, cs0, zero)
-        d1[i] = _term(t_diffuse, cd1, zero) + _term(t_specular, cs1, zero)
-        d2[i] = _term(t_diffuse, cd2, zero) + _term(t_specular, cs2, zero)
+        t_diffuse = term_scalar(scale, maximum_scalar(w_cos_i[i], zero), zero)
+        t_specular = term_scalar(scale, w_spec[i], zero)
+        a0[i] = term_scalar(scale, ca0, zero)
+        a1[i] = term_scalar(scale, ca1, zero)
+        a2[i] = term_scalar(scale, ca2, zero)
+        d0[i] = term_scalar(t_diffuse, cd0, zero) + term_scalar(t_specular, cs0, zero)
+        d1[i] = term_scalar(t_diffuse, cd1, zero) + term_scalar(t_specular, cs1, zero)
+        d2[i] = term_scalar(t_diffuse, cd2, zero) + term_scalar(t_specular, cs2, zero)
 
 
-@numba.njit(**_JIT)
+@numba.njit(**JIT)
 def _pass_limits(soa, k, zero, one):
     """The normals (rows 3-5) and viewer directions (rows 6-8) of a block, limited in place
-    (``models._limit_direction``): they are the same for every light, so once per block."""
+    (``numerics.limit_direction``): they are the same for every light, so once per block."""
     for i in range(k):
-        soa[3, i], soa[4, i], soa[5, i] = _limit(soa[3, i], soa[4, i], soa[5, i], zero, one)
-        soa[6, i], soa[7, i], soa[8, i] = _limit(soa[6, i], soa[7, i], soa[8, i], zero, one)
+        soa[3, i], soa[4, i], soa[5, i] = limit_scalar(soa[3, i], soa[4, i], soa[5, i], zero, one)
+        soa[6, i], soa[7, i], soa[8, i] = limit_scalar(soa[6, i], soa[7, i], soa[8, i], zero, one)
 
 
-@numba.njit(**_JIT)
+@numba.njit(**JIT)
 def _light_block(soa, k, prm, flags, spec_code, att_code, spot_code, work, lit, terms):
     """One light at the first ``k`` points of a block: ``soa`` (9, block) rows p, n, wo (n and wo
-    limited); ``work`` (4, block) and ``lit`` (2, block) scratch; ``terms`` (6, block) receives
+    limited); ``work`` (4, block) and ``lit`` (1, block) scratch; ``terms`` (6, block) receives
     the ambient and direct terms (``_pass_terms``). The light's three passes (see the module)."""
     directional, spot180, has_specular = flags[0], flags[1], flags[2]
-    if directional == 0 and has_specular == 1 and spec_code == 0 and att_code == 0 and spot_code == 0:
+    if directional == 0 and has_specular == 1 and spec_code == 0 and att_code == 0:
         # the OpenGL defaults with a positional light: constant flags, so LLVM specialises the loop
         _pass_geometry(soa[0, :k], soa[1, :k], soa[2, :k], soa[3, :k], soa[4, :k], soa[5, :k], soa[6, :k],
-                       soa[7, :k], soa[8, :k], prm, 0, 1, 0, 0, 0,
-                       work[0, :k], work[1, :k], lit[0, :k], work[2, :k], lit[1, :k], work[3, :k])
+                       soa[7, :k], soa[8, :k], prm, 0, 1, 0, 0,
+                       work[0, :k], work[1, :k], work[2, :k], lit[0, :k], work[3, :k])
     else:
         _pass_geometry(soa[0, :k], soa[1, :k], soa[2, :k], soa[3, :k], soa[4, :k], soa[5, :k], soa[6, :k],
-                       soa[7, :k], soa[8, :k], prm, directional, has_specular, spec_code, att_code, spot_code,
-                       work[0, :k], work[1, :k], lit[0, :k], work[2, :k], lit[1, :k], work[3, :k])
-    _pass_powers(prm, not (spot_code == 0 and spot180), work[0, :k], work[1, :k], lit[0, :k], lit[1, :k],
+                       soa[7, :k], soa[8, :k], prm, directional, has_specular, spec_code, att_code,
+                       work[0, :k], work[1, :k], work[2, :k], lit[0, :k], work[3, :k])
+    _pass_powers(prm, spec_code, spot_code, spot180 == 1, work[0, :k], work[1, :k], work[2, :k], lit[0, :k],
                  work[3, :k])
     _pass_terms(prm, work[0, :k], work[2, :k], work[3, :k], terms[0, :k], terms[1, :k], terms[2, :k], terms[3, :k],
                 terms[4, :k], terms[5, :k])
 
 
-@numba.njit(parallel=True, **_JIT)
-def _light_terms_kernel(p, n, wo, wo_step, prm, flags, spec_code, att_code, spot_code, ambient_out, direct_out):
-    """One light's ambient and diffuse + specular terms at every point, blocks in parallel."""
-    m = p.shape[0]
-    blocks = (m + _BLOCK - 1) // _BLOCK
-    for b in numba.prange(blocks):
-        lo = b * _BLOCK
-        hi = min(m, lo + _BLOCK)
-        k = hi - lo
-        soa = np.empty((9, _BLOCK), dtype=p.dtype)
-        work = np.empty((4, _BLOCK), dtype=p.dtype)
-        terms = np.empty((6, _BLOCK), dtype=p.dtype)
-        lit = np.empty((2, _BLOCK), dtype=np.bool_)
-        for i in range(lo, hi):
-            j = i * wo_step
-            soa[0, i - lo] = p[i, 0]
-            soa[1, i - lo] = p[i, 1]
-            soa[2, i - lo] = p[i, 2]
-            soa[3, i - lo] = n[i, 0]
-            soa[4, i - lo] = n[i, 1]
-            soa[5, i - lo] = n[i, 2]
-            soa[6, i - lo] = wo[j, 0]
-            soa[7, i - lo] = wo[j, 1]
-            soa[8, i - lo] = wo[j, 2]
-        _pass_limits(soa, k, prm[_ZERO], prm[_ONE])
-        _light_block(soa, k, prm, flags, spec_code, att_code, spot_code, work, lit, terms)
-        for i in range(lo, hi):
-            s = i - lo
-            for c in range(3):
-                ambient_out[i, c] = terms[c, s]
-                direct_out[i, c] = terms[3 + c, s]
+@numba.njit(**JIT)
+def _viewer_from_rays(d, soa, k):
+    """``wo = −vectors.unit(d)`` in float64 (zero rows stay zero), rounded into rows 6-8 of
+    ``soa`` as ``astype`` rounds; ``d`` (3, block) float64, one ray direction per column."""
+    for i in range(k):
+        x, y, z = d[0, i], d[1, i], d[2, i]
+        length = math.sqrt(x * x + y * y + z * z)
+        if not length > 0:
+            length = 1.0
+        soa[6, i] = -(x / length)
+        soa[7, i] = -(y / length)
+        soa[8, i] = -(z / length)
+
+
+
+
+def _cached_kernels(fingerprint):
+    """The kernels called from Python, compiled with ``cache=True``; ``fingerprint`` (the
+    registry's, :data:`FINGERPRINT`) is their closure variable, hence part of numba's cache key:
+    they call models and numerics defined in other files, which numba's cache does not track.
+    They reach the passes as module globals (a dispatcher in a closure would change the key
+    in every process)."""
+    @numba.njit(parallel=True, cache=True, **JIT)
+    def light_terms_kernel(p, n, wo, wo_step, prm, flags, spec_code, att_code, spot_code, ambient_out, direct_out):
+        """One light's ambient and diffuse + specular terms at every point, blocks in parallel."""
+        fingerprint  # noqa: B018 - in the cache key (see _cached_kernels)
+        m = p.shape[0]
+        blocks = (m + _BLOCK - 1) // _BLOCK
+        for b in numba.prange(blocks):
+            lo = b * _BLOCK
+            hi = min(m, lo + _BLOCK)
+            k = hi - lo
+            soa = np.empty((9, _BLOCK), dtype=p.dtype)
+            work = np.empty((4, _BLOCK), dtype=p.dtype)
+            terms = np.empty((6, _BLOCK), dtype=p.dtype)
+            lit = np.empty((1, _BLOCK), dtype=np.bool_)
+            for i in range(lo, hi):
+                j = i * wo_step
+                soa[0, i - lo] = p[i, 0]
+                soa[1, i - lo] = p[i, 1]
+                soa[2, i - lo] = p[i, 2]
+                soa[3, i - lo] = n[i, 0]
+                soa[4, i - lo] = n[i, 1]
+                soa[5, i - lo] = n[i, 2]
+                soa[6, i - lo] = wo[j, 0]
+                soa[7, i - lo] = wo[j, 1]
+                soa[8, i - lo] = wo[j, 2]
+            _pass_limits(soa, k, prm[_ZERO], prm[_ONE])
+            _light_block(soa, k, prm, flags, spec_code, att_code, spot_code, work, lit, terms)
+            for i in range(lo, hi):
+                s = i - lo
+                for c in range(3):
+                    ambient_out[i, c] = terms[c, s]
+                    direct_out[i, c] = terms[3 + c, s]
+
+    @numba.njit(cache=True, **JIT)
+    def lighting_kernel(p, rows, n, signs, wo, wo_step, wo_from_rays, prms, flags, codes, bases, bounds, soa, rays, work,
+                         lit, terms, base_out, direct_out, lit_out):
+        """``lighting_compiled_groups``' loop, group by group (rows ``bounds[g]:bounds[g + 1]``, with
+        the group's light parameters ``prms[g]``, ``flags[g]``, model ``codes[g]``, base colour and
+        normal sign) and block by block: the points are gathered and rounded to the working dtype (the
+        dtype of ``soa``; storing rounds exactly as ``astype`` does), the viewer directions computed
+        (``rays``: float64 scratch) and limited, then every light's three passes run on the block
+        (see the module)."""
+        fingerprint  # noqa: B018 - in the cache key (see _cached_kernels)
+        zero = prms[0, 0, _ZERO]
+        one = prms[0, 0, _ONE]
+        for g in range(bounds.shape[0] - 1):
+            sign = signs[g]
+            spec_code, att_code, spot_code = codes[g, 0], codes[g, 1], codes[g, 2]
+            for lo in range(bounds[g], bounds[g + 1], _BLOCK):
+                hi = min(bounds[g + 1], lo + _BLOCK)
+                k = hi - lo
+                for i in range(lo, hi):
+                    j = rows[i]
+                    s = i - lo
+                    soa[0, s] = p[j, 0]
+                    soa[1, s] = p[j, 1]
+                    soa[2, s] = p[j, 2]
+                    soa[3, s] = sign * n[i, 0]
+                    soa[4, s] = sign * n[i, 1]
+                    soa[5, s] = sign * n[i, 2]
+                    q = j * wo_step
+                    if wo_from_rays:
+                        rays[0, s] = wo[q, 0]
+                        rays[1, s] = wo[q, 1]
+                        rays[2, s] = wo[q, 2]
+                    else:
+                        soa[6, s] = wo[q, 0]
+                        soa[7, s] = wo[q, 1]
+                        soa[8, s] = wo[q, 2]
+                    base_out[i, 0] = bases[g, 0]
+                    base_out[i, 1] = bases[g, 1]
+                    base_out[i, 2] = bases[g, 2]
+                if wo_from_rays:
+                    _viewer_from_rays(rays, soa, k)
+                _pass_limits(soa, k, zero, one)
+                for li in range(prms.shape[1]):
+                    _light_block(soa, k, prms[g, li], flags[g, li], spec_code, att_code, spot_code, work, lit, terms)
+                    for i in range(lo, hi):  # the lights added in order, in float64
+                        s = i - lo
+                        base_out[i, 0] += terms[0, s]
+                        base_out[i, 1] += terms[1, s]
+                        base_out[i, 2] += terms[2, s]
+                        d0, d1, d2 = terms[3, s], terms[4, s], terms[5, s]
+                        direct_out[li, i, 0] = d0
+                        direct_out[li, i, 1] = d1
+                        direct_out[li, i, 2] = d2
+                        lit_out[li, i] = d0 > zero or d1 > zero or d2 > zero
+
+    @numba.njit(cache=True, **JIT)
+    def refract_kernel(d, n, eta, eta_step, out, tir):
+        """``transparency.refract`` row by row, its operations in its order (see there)."""
+        fingerprint  # noqa: B018 - in the cache key (see _cached_kernels)
+        for i in range(d.shape[0]):
+            e = eta[i * eta_step]
+            d0, d1, d2 = d[i, 0], d[i, 1], d[i, 2]
+            n0, n1, n2 = n[i, 0], n[i, 1], n[i, 2]
+            d_dot_n = d0 * n0 + d1 * n1 + d2 * n2
+            back = d_dot_n > 0.0
+            if back:  # arriving from the back side: flip n, invert eta
+                f0, f1, f2 = -n0, -n1, -n2
+                eta_f = 1.0 / e
+            else:
+                f0, f1, f2 = n0, n1, n2
+                eta_f = e
+            cos_i = abs(d_dot_n)
+            sin2_t = maximum_scalar(1.0 - cos_i * cos_i, 0.0) / (eta_f * eta_f)
+            total = sin2_t > 1.0 or eta_f == 0.0
+            tir[i] = total
+            if eta_f == 1.0:  # no interface
+                out[i, 0], out[i, 1], out[i, 2] = d0, d1, d2
+            elif total:  # the mirror direction
+                k = 2.0 * d_dot_n
+                out[i, 0], out[i, 1], out[i, 2] = d0 - k * n0, d1 - k * n1, d2 - k * n2
+            else:
+                cos_t = math.sqrt(maximum_scalar(1.0 - sin2_t, 0.0))
+                inv_eta = 1.0 / eta_f
+                k = inv_eta * cos_i - cos_t
+                out[i, 0] = inv_eta * d0 + k * f0
+                out[i, 1] = inv_eta * d1 + k * f1
+                out[i, 2] = inv_eta * d2 + k * f2
+
+    return light_terms_kernel, lighting_kernel, refract_kernel
+
+
+_light_terms_kernel, _lighting_kernel, _refract_kernel = _cached_kernels(FINGERPRINT)
 
 
 @lru_cache(maxsize=256)
-def _parameters(light: GLLight, material: GLMaterial, dtype: np.dtype) -> tuple[np.ndarray, int, int, int]:
+def _parameters(light: GLLight, material: GLMaterial, dtype: np.dtype, specular_method: str
+                ) -> tuple[np.ndarray, int, int, int]:
     """The per-light constants, by the numpy functions, in ``dtype``.
 
     Returns ``(prm, directional, spot180, has_specular)``.
@@ -349,17 +370,19 @@ def _parameters(light: GLLight, material: GLMaterial, dtype: np.dtype) -> tuple[
     prm[_ONE] = 1
     position = np.asarray(light.position, dtype=np.float64)
     if light.is_directional:
-        prm[_LIGHT:_LIGHT + 3] = _normalize(position[:3].astype(dtype))[0]
+        prm[_LIGHT:_LIGHT + 3] = normalize(position[:3].astype(dtype))[0]
     else:
         prm[_LIGHT:_LIGHT + 3] = (position[:3] / position[3]).astype(dtype)
-    prm[_AXIS:_AXIS + 3] = _normalize(np.asarray(light.spot_direction, dtype=dtype))[0]
+    prm[_AXIS:_AXIS + 3] = normalize(np.asarray(light.spot_direction, dtype=dtype))[0]
     prm[_EXPONENT] = light.spot_exponent
     cutoff = np.clip(np.asarray(light.spot_cutoff_deg, dtype=dtype), 0, 180)
-    prm[_COS_CUTOFF] = _cos_deg(cutoff).astype(dtype)
+    prm[_COS_CUTOFF] = cos_deg(cutoff).astype(dtype)
     prm[_KC] = light.constant_attenuation
     prm[_KL] = light.linear_attenuation
     prm[_KQ] = light.quadratic_attenuation
     prm[_SHININESS] = material.shininess
+    factor = SPECULAR.get(specular_method).factor
+    prm[_SPECULAR_FACTOR] = 1 if factor is None else factor(np.asarray(material.shininess, dtype=dtype))
     for at, mat_c, light_c in ((_CA, material.ambient, light.ambient), (_CD, material.diffuse, light.diffuse),
                                (_CS, material.specular, light.specular)):
         prm[at:at + 3] = ambient(np.asarray(mat_c[:3], dtype=dtype), np.asarray(light_c[:3], dtype=dtype))
@@ -368,9 +391,9 @@ def _parameters(light: GLLight, material: GLMaterial, dtype: np.dtype) -> tuple[
     return prm, int(light.is_directional), int(cutoff == 180), int(has_specular)
 
 
-def _code(codes: dict[str, int], table: dict, method: str, family: str) -> int:
-    _method(table, method, family)  # the models' own error for an unknown name
-    return codes[method]
+def _codes(specular_method: str, attenuation_method: str, spot_method: str) -> tuple[int, int, int]:
+    """The kernels' codes of three model names (the registries' errors for unknown names)."""
+    return SPECULAR.code(specular_method), ATTENUATION.code(attenuation_method), SPOT.code(spot_method)
 
 
 def _readonly(a: np.ndarray) -> np.ndarray:
@@ -411,10 +434,8 @@ def light_terms_compiled(
         ``np.broadcast_to`` view of one) is shared by every point without being copied.
     light : GLLight
     material : GLMaterial
-    specular_method : {"blinn-phong", "phong"}
-    attenuation_method : {"opengl", "clamped-polynomial", "inverse-square", "none"}
-    spot_method : {"opengl", "cone"}
-        As in :func:`~raylab.shading.opengl.light_terms`.
+    specular_method, attenuation_method, spot_method : str
+        Names of the registries (``models.SPECULAR_METHODS``, ...), as in :func:`~raylab.shading.opengl.light_terms`.
 
     Returns
     -------
@@ -453,10 +474,8 @@ def light_terms_compiled(
     >>> direct.round(6).tolist()
     [[0.8, 0.8, 0.8]]
     """
-    spec_code = _code(_SPECULAR_CODES, SPECULAR_METHODS, specular_method, "specular")
-    att_code = _code(_ATTENUATION_CODES, ATTENUATION_METHODS, attenuation_method, "attenuation")
-    spot_code = _code(_SPOT_CODES, SPOT_METHODS, spot_method, "spot")
-    dtype = _float_dtype(points, normals, wo)
+    spec_code, att_code, spot_code = _codes(specular_method, attenuation_method, spot_method)
+    dtype = float_dtype(points, normals, wo)
     p = _rows("points", points, dtype)
     n = _rows("normals", normals, dtype)
     if n.shape != p.shape:
@@ -469,7 +488,7 @@ def light_terms_compiled(
     elif w.shape != p.shape:
         raise ValueError(f"wo must have shape (3,) or {p.shape}, got {w.shape}")
     w = _readonly(np.ascontiguousarray(w, dtype=dtype))
-    prm, directional, spot180, has_specular = _parameters(light, material, dtype)
+    prm, directional, spot180, has_specular = _parameters(light, material, dtype, specular_method)
     ambient_rgb = np.empty(p.shape, dtype=dtype)
     direct_rgb = np.empty(p.shape, dtype=dtype)
     if p.shape[0] == 0:
@@ -491,76 +510,7 @@ def light_terms_compiled(
 # ---------------------------------------------------------------------------------------
 # Every light at once: the unshadowed sums the renderer needs per hit
 # ---------------------------------------------------------------------------------------
-@numba.njit(**_JIT)
-def _viewer_from_rays(d, soa, k):
-    """``wo = −vectors.unit(d)`` in float64 (zero rows stay zero), rounded into rows 6-8 of
-    ``soa`` as ``astype`` rounds; ``d`` (3, block) float64, one ray direction per column."""
-    for i in range(k):
-        x, y, z = d[0, i], d[1, i], d[2, i]
-        length = math.sqrt(x * x + y * y + z * z)
-        if not length > 0:
-            length = 1.0
-        soa[6, i] = -(x / length)
-        soa[7, i] = -(y / length)
-        soa[8, i] = -(z / length)
-
-
-@numba.njit(**_JIT)
-def _lighting_kernel(p, rows, n, signs, wo, wo_step, wo_from_rays, prms, flags, codes, bases, bounds, soa, rays, work,
-                     lit, terms, base_out, direct_out, lit_out):
-    """``lighting_compiled_groups``' loop, group by group (rows ``bounds[g]:bounds[g + 1]``, with
-    the group's light parameters ``prms[g]``, ``flags[g]``, model ``codes[g]``, base colour and
-    normal sign) and block by block: the points are gathered and rounded to the working dtype (the
-    dtype of ``soa``; storing rounds exactly as ``astype`` does), the viewer directions computed
-    (``rays``: float64 scratch) and limited, then every light's three passes run on the block
-    (see the module)."""
-    zero = prms[0, 0, _ZERO]
-    one = prms[0, 0, _ONE]
-    for g in range(bounds.shape[0] - 1):
-        sign = signs[g]
-        spec_code, att_code, spot_code = codes[g, 0], codes[g, 1], codes[g, 2]
-        for lo in range(bounds[g], bounds[g + 1], _BLOCK):
-            hi = min(bounds[g + 1], lo + _BLOCK)
-            k = hi - lo
-            for i in range(lo, hi):
-                j = rows[i]
-                s = i - lo
-                soa[0, s] = p[j, 0]
-                soa[1, s] = p[j, 1]
-                soa[2, s] = p[j, 2]
-                soa[3, s] = sign * n[i, 0]
-                soa[4, s] = sign * n[i, 1]
-                soa[5, s] = sign * n[i, 2]
-                q = j * wo_step
-                if wo_from_rays:
-                    rays[0, s] = wo[q, 0]
-                    rays[1, s] = wo[q, 1]
-                    rays[2, s] = wo[q, 2]
-                else:
-                    soa[6, s] = wo[q, 0]
-                    soa[7, s] = wo[q, 1]
-                    soa[8, s] = wo[q, 2]
-                base_out[i, 0] = bases[g, 0]
-                base_out[i, 1] = bases[g, 1]
-                base_out[i, 2] = bases[g, 2]
-            if wo_from_rays:
-                _viewer_from_rays(rays, soa, k)
-            _pass_limits(soa, k, zero, one)
-            for li in range(prms.shape[1]):
-                _light_block(soa, k, prms[g, li], flags[g, li], spec_code, att_code, spot_code, work, lit, terms)
-                for i in range(lo, hi):  # the lights added in order, in float64
-                    s = i - lo
-                    base_out[i, 0] += terms[0, s]
-                    base_out[i, 1] += terms[1, s]
-                    base_out[i, 2] += terms[2, s]
-                    d0, d1, d2 = terms[3, s], terms[4, s], terms[5, s]
-                    direct_out[li, i, 0] = d0
-                    direct_out[li, i, 1] = d1
-                    direct_out[li, i, 2] = d2
-                    lit_out[li, i] = d0 > zero or d1 > zero or d2 > zero
-
-
-@numba.njit(**_JIT)
+@numba.njit(cache=True, **JIT)
 def _indices_within(rows, n):
     """Every entry of ``rows`` in ``[0, n)`` (``rows.min()`` / ``max()`` hold the GIL)."""
     for i in range(rows.shape[0]):
@@ -685,9 +635,8 @@ def lighting_compiled_groups(points, normals, wo, lights, groups, *, dtype=np.fl
     counts = [int(g.count) for g in groups]
     if any(c < 0 for c in counts) or sum(counts) != rows.size:
         raise ValueError(f"group counts {counts} must be >= 0 and add up to the {rows.size} rows")
-    codes = np.array([[_code(_SPECULAR_CODES, SPECULAR_METHODS, g.specular_method, "specular"),
-                       _code(_ATTENUATION_CODES, ATTENUATION_METHODS, g.attenuation_method, "attenuation"),
-                       _code(_SPOT_CODES, SPOT_METHODS, g.spot_method, "spot")] for g in groups], dtype=np.int64)
+    codes = np.array([_codes(g.specular_method, g.attenuation_method, g.spot_method) for g in groups],
+                     dtype=np.int64)
     lights = tuple(lights)
     m = rows.size
     base_rgb = np.empty((m, 3))
@@ -701,18 +650,18 @@ def lighting_compiled_groups(points, normals, wo, lights, groups, *, dtype=np.fl
         return base_rgb, direct_rgb, lit
     if m == 0:
         return base_rgb, direct_rgb, lit
-    tables = [[_parameters(light, g.material, dtype) for light in lights] for g in groups]
+    tables = [[_parameters(light, g.material, dtype, g.specular_method) for light in lights] for g in groups]
     prms = np.array([[t[0] for t in table] for table in tables])
     flags = np.array([[t[1:] for t in table] for table in tables], dtype=np.int64)
     signs = np.array([float(g.normal_sign) for g in groups])
     block = min(_BLOCK, m)
     _lighting_kernel(p, rows, n, signs, w, step, bool(wo_from_rays), prms, flags, codes, bases, bounds,
                      np.empty((9, block), dtype=dtype), np.empty((3, block)), np.empty((4, block), dtype=dtype),
-                     np.empty((2, block), dtype=bool), np.empty((6, block), dtype=dtype), base_rgb, direct_rgb, lit)
+                     np.empty((1, block), dtype=bool), np.empty((6, block), dtype=dtype), base_rgb, direct_rgb, lit)
     return base_rgb, direct_rgb, lit
 
 
-@numba.njit(**_JIT)
+@numba.njit(cache=True, **JIT)
 def _shadowed_sum_kernel(base, direct, visibility, out, out_rows):
     """``out[out_rows[i]] = clip(base[i] + Σ_l direct[l, i] · visibility[l, i], 0, 1)``."""
     for i in range(base.shape[0]):
@@ -761,39 +710,6 @@ def shadowed_sum_compiled(base, direct, visibility, out, out_rows) -> None:
 # ---------------------------------------------------------------------------------------
 # Snell refraction
 # ---------------------------------------------------------------------------------------
-@numba.njit(**_JIT)
-def _refract_kernel(d, n, eta, eta_step, out, tir):
-    """``transparency.refract`` row by row, its operations in its order (see there)."""
-    for i in range(d.shape[0]):
-        e = eta[i * eta_step]
-        d0, d1, d2 = d[i, 0], d[i, 1], d[i, 2]
-        n0, n1, n2 = n[i, 0], n[i, 1], n[i, 2]
-        d_dot_n = d0 * n0 + d1 * n1 + d2 * n2
-        back = d_dot_n > 0.0
-        if back:  # arriving from the back side: flip n, invert eta
-            f0, f1, f2 = -n0, -n1, -n2
-            eta_f = 1.0 / e
-        else:
-            f0, f1, f2 = n0, n1, n2
-            eta_f = e
-        cos_i = abs(d_dot_n)
-        sin2_t = _maximum(1.0 - cos_i * cos_i, 0.0) / (eta_f * eta_f)
-        total = sin2_t > 1.0 or eta_f == 0.0
-        tir[i] = total
-        if eta_f == 1.0:  # no interface
-            out[i, 0], out[i, 1], out[i, 2] = d0, d1, d2
-        elif total:  # the mirror direction
-            k = 2.0 * d_dot_n
-            out[i, 0], out[i, 1], out[i, 2] = d0 - k * n0, d1 - k * n1, d2 - k * n2
-        else:
-            cos_t = math.sqrt(_maximum(1.0 - sin2_t, 0.0))
-            inv_eta = 1.0 / eta_f
-            k = inv_eta * cos_i - cos_t
-            out[i, 0] = inv_eta * d0 + k * f0
-            out[i, 1] = inv_eta * d1 + k * f1
-            out[i, 2] = inv_eta * d2 + k * f2
-
-
 def refract_compiled(d, n, eta):
     """:func:`raylab.shading.transparency.refract` for (m, 3) float64 rows, compiled.
 
@@ -810,8 +726,6 @@ def refract_compiled(d, n, eta):
     tir : (m,) bool ndarray
         As ``refract`` returns them, bit for bit (the same operations in the same order; tested).
     """
-    from raylab.shading.transparency import _check_eta
-
     d = np.ascontiguousarray(d, dtype=np.float64)
     n = np.ascontiguousarray(n, dtype=np.float64)
     if d.ndim != 2 or d.shape[1] != 3 or n.shape != d.shape:
@@ -819,7 +733,7 @@ def refract_compiled(d, n, eta):
     e = np.ascontiguousarray(np.atleast_1d(np.asarray(eta, dtype=np.float64)))
     if e.shape not in ((1,), (d.shape[0],)):
         raise ValueError(f"eta must be a number or have shape ({d.shape[0]},), got {e.shape}")
-    _check_eta(e)
+    check_eta(e)
     out = np.empty_like(d)
     tir = np.empty(d.shape[0], dtype=bool)
     _refract_kernel(d, n, e, int(e.shape[0] != 1), out, tir)

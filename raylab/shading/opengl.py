@@ -23,16 +23,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-from raylab.shading.models import (
-    _float_dtype,
-    _normalize,
-    _term,
-    ambient,
-    attenuation,
-    lambert,
-    specular,
-    spot,
-)
+from raylab.numerics import float_dtype, normalize, term
+from raylab.shading.models import ambient, attenuation, lambert, specular, spot
 
 __all__ = ["GLLight", "GLMaterial", "light_terms", "opengl_lighting"]
 
@@ -192,10 +184,10 @@ def _light_terms(p, n, wo, light: GLLight, mat: _MaterialArrays, specular_method
     dtype = p.dtype
     position = np.asarray(light.position, dtype=np.float64)
     if light.is_directional:
-        wi, _ = _normalize(position[:3].astype(dtype))
+        wi, _ = normalize(position[:3].astype(dtype))
         att = np.ones(p.shape[:-1], dtype=dtype)
     else:
-        wi, d = _normalize((position[:3] / position[3]).astype(dtype) - p)
+        wi, d = normalize((position[:3] / position[3]).astype(dtype) - p)
         att = attenuation(
             d,
             method=attenuation_method,
@@ -204,15 +196,15 @@ def _light_terms(p, n, wo, light: GLLight, mat: _MaterialArrays, specular_method
             quadratic=light.quadratic_attenuation,
         )
     spot_factor = spot(-wi, light.spot_direction, light.spot_exponent, light.spot_cutoff_deg, method=spot_method)
-    scale = _term(np.asarray(att, dtype=dtype), np.asarray(spot_factor, dtype=dtype))[..., None]
+    scale = term(np.asarray(att, dtype=dtype), np.asarray(spot_factor, dtype=dtype))[..., None]
     cos_theta_i = lambert(n, wi)[..., None]
     f_spec = specular(n, wi, wo, mat.shininess, method=specular_method)[..., None]
     light_ambient, light_diffuse, light_specular = (
         np.asarray(c[:3], dtype=dtype) for c in (light.ambient, light.diffuse, light.specular)
     )
-    ambient_rgb = _term(scale, ambient(mat.ambient[..., :3], light_ambient))
-    diffuse_rgb = _term(_term(scale, cos_theta_i), ambient(mat.diffuse[..., :3], light_diffuse))
-    specular_rgb = _term(_term(scale, f_spec), ambient(mat.specular[..., :3], light_specular))
+    ambient_rgb = term(scale, ambient(mat.ambient[..., :3], light_ambient))
+    diffuse_rgb = term(term(scale, cos_theta_i), ambient(mat.diffuse[..., :3], light_diffuse))
+    specular_rgb = term(term(scale, f_spec), ambient(mat.specular[..., :3], light_specular))
     shape = np.broadcast_shapes(p.shape, n.shape, np.shape(wo))
     return tuple(np.broadcast_to(t, shape) for t in (ambient_rgb, diffuse_rgb, specular_rgb))
 
@@ -242,8 +234,9 @@ def light_terms(
         space when ``GL_LIGHT_MODEL_LOCAL_VIEWER`` is false).
     light : GLLight
     material : GLMaterial
-    specular_method : {"blinn-phong", "phong"}
-        ``"blinn-phong"`` is GL's ``(n ⊙ ĥ)^{s_rm}`` with ``ĥ = normalize(L + wo)``.
+    specular_method : str
+        A name of ``models.SPECULAR_METHODS``; ``"blinn-phong"`` is GL's ``(n ⊙ ĥ)^{s_rm}``
+        with ``ĥ = normalize(L + wo)``.
     attenuation_method : {"opengl", "clamped-polynomial", "inverse-square", "none"}
         Used for positional lights only; the light's ``kc, kl, kq`` are its coefficients.
     spot_method : {"opengl", "cone"}
@@ -278,7 +271,7 @@ def light_terms(
     ----------
     OpenGL 2.1 specification §2.14.1 (Lighting Operation).
     """
-    dtype = _float_dtype(points, normals, wo)
+    dtype = float_dtype(points, normals, wo)
     p = np.asarray(points, dtype=dtype)
     n = np.asarray(normals, dtype=dtype)
     wo = np.asarray(wo, dtype=dtype)
@@ -383,7 +376,7 @@ def opengl_lighting(
     >>> rgba.round(6).tolist()
     [0.84, 0.84, 0.84, 1.0]
     """
-    dtype = _float_dtype(points, normals)
+    dtype = float_dtype(points, normals)
     p = np.asarray(points, dtype=dtype)
     n = np.asarray(normals, dtype=dtype)
     shape = np.broadcast_shapes(p.shape, n.shape)
@@ -400,7 +393,7 @@ def opengl_lighting(
         mat = _material_arrays(front, front, None, dtype)
 
     if local_viewer:
-        wo, _ = _normalize(-p)
+        wo, _ = normalize(-p)
     else:
         wo = np.asarray((0.0, 0.0, 1.0), dtype=dtype)
 
@@ -415,7 +408,7 @@ def opengl_lighting(
         direct = diff + spec
         if visibility is not None:
             v = np.asarray(visibility[i], dtype=dtype)[..., None]
-            direct = _term(np.broadcast_to(v, direct.shape), direct)
+            direct = term(np.broadcast_to(v, direct.shape), direct)
         with np.errstate(over="ignore"):
             rgb += amb + direct
 

@@ -34,6 +34,7 @@ from raylab.vectors import dot
 __all__ = [
     "FRESNEL_METHODS",
     "blend",
+    "check_eta",
     "critical_angle",
     "fresnel",
     "fresnel_dielectric",
@@ -57,7 +58,8 @@ def _prepare(*xs):
     return dtype, [np.asarray(a, dtype=dtype) for a in arrays]
 
 
-def _check_eta(eta):
+def check_eta(eta):
+    """Raise ValueError unless every (non-NaN) relative index ``eta`` is > 0."""
     if np.any(eta <= 0):  # NaN compares False and propagates instead.
         bad = eta[eta <= 0] if eta.ndim else eta
         raise ValueError(f"eta must be > 0 (relative index of refraction); got {bad.ravel()[:5]}")
@@ -206,7 +208,7 @@ def refract(d, n, eta):
     (array([ 0.,  0., -1.]), False)
     """
     dtype, (d, n, eta) = _prepare(d, n, eta)
-    _check_eta(eta)
+    check_eta(eta)
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         d_dot_n = _dot(d, n)
         back = d_dot_n > 0
@@ -255,7 +257,7 @@ def critical_angle(eta):
     41.81...
     """
     dtype, (eta,) = _prepare(eta)
-    _check_eta(eta)
+    check_eta(eta)
     with np.errstate(invalid="ignore"):
         out = np.where(eta >= 1, np.inf, np.arcsin(np.minimum(eta, 1)))
     return out.astype(dtype, copy=False)
@@ -264,7 +266,7 @@ def critical_angle(eta):
 def _fresnel_setup(cos_theta_i, eta):
     """Shared front/back swap and Snell's law for the Fresnel functions."""
     dtype, (c, eta) = _prepare(cos_theta_i, eta)
-    _check_eta(eta)
+    check_eta(eta)
     c = np.clip(c, -1, 1)
     back = c < 0
     eta_f = np.where(back, 1 / eta, eta)

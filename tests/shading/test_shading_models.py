@@ -227,7 +227,7 @@ class TestSpecular:
         np.testing.assert_array_equal(
             m.specular(ns, wi, wo, 7.0, method="phong"), m.specular_phong(ns, wi, wo, 7.0)
         )
-        assert set(m.SPECULAR_METHODS) == {"phong", "blinn-phong"}
+        assert {"phong", "blinn-phong"} <= set(m.SPECULAR_METHODS)  # and the registered others
         with pytest.raises(ValueError, match="blinn-phong"):
             m.specular(ns, wi, wo, 7.0, method="blinn")
 

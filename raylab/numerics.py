@@ -1,0 +1,257 @@
+"""The house numerics of the shading models, each written once: numpy form and compiled form.
+
+Every model of :mod:`raylab.shading` is stated twice, as a vectorised numpy function (the
+documented statement) and as a small scalar function compiled with numba (what the renderer's
+kernels run). Both executions must give the same numbers, NaN and infinity included, so the
+few operations where the obvious code would differ between them (or would raise, warn, or lose
+float32) are written here once, side by side:
+
+===========================  ===============================  ============================
+rule                         numpy (arrays, ``(..., 3)``)     compiled (scalars, numba)
+===========================  ===============================  ============================
+dtype rule                   :func:`float_dtype`, :func:`as_  (the caller's ``zero``/``one``)
+                             dtype`
+infinite vector = direction  :func:`limit_direction`          :func:`limit_scalar`
+dot product with that rule   :func:`dot_limited`              (plain sum of limited vectors)
+robust normalise             :func:`normalize`                :func:`normalize_scalar`
+``min(b, 1) ** e``, C pow    :func:`pow_clamped`              :func:`pow_clamped_scalar`
+``k·x`` with ``0·inf := 0``  :func:`term`                     :func:`term_scalar`
+``np.maximum`` (keeps NaN)   ``np.maximum``                   :func:`maximum_scalar`
+``cos`` of degrees, exact    :func:`cos_deg`                  (computed once per call)
+===========================  ===============================  ============================
+
+Why each rule exists is in its docstring. The compiled forms take the constants ``zero`` and
+``one`` from the caller: numba keeps float32 arithmetic float32 only if every constant is
+float32, so a kernel reads them from a parameter array of its working dtype.
+
+``JIT`` is the option set of every compiled loop of the shading kernels: no ``fastmath`` (no FMA
+contraction or reassociation, so each element's arithmetic is the numpy statement's, bit for
+bit), numpy's error model (``1 / 0`` gives ``inf`` as numpy does instead of raising), the GIL
+released. Scalar helpers are compiled without ``cache``: they are only ever compiled as part of
+a cached kernel, whose cache key covers them (see :mod:`raylab.shading.registry`).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from raylab.vectors import dot, max_abs
+
+__all__ = [
+    "JIT",
+    "as_dtype",
+    "cos_deg",
+    "dot_limited",
+    "float_dtype",
+    "limit_direction",
+    "limit_scalar",
+    "maximum_scalar",
+    "normalize",
+    "normalize_scalar",
+    "pow_clamped",
+    "pow_clamped_scalar",
+    "term",
+    "term_scalar",
+]
+
+#: numba options of the scalar helpers and the shading kernels (kernels add ``cache=True``).
+JIT = dict(nogil=True, fastmath=False, error_model="numpy")
+
+
+# --------------------------------------------------------------------------- dtype rule
+def float_dtype(*xs) -> np.dtype:
+    """The house dtype rule: float32 if every array input is float32, else float64.
+
+    Python scalars, lists and tuples are weak (they adopt the arrays' dtype, so
+    ``shininess=32.0`` keeps float32 float32); with no array input at all the result is
+    float64. numpy scalars (``np.float32(1)``) count as arrays.
+
+    Examples
+    --------
+    >>> float_dtype(np.zeros(3, np.float32), 2.0), float_dtype([1.0], 2)
+    (dtype('float32'), dtype('float64'))
+    """
+    seen = False
+    for x in xs:
+        if isinstance(x, (np.ndarray, np.generic)):
+            seen = True
+            if x.dtype != np.float32:
+                return np.dtype(np.float64)
+    return np.dtype(np.float32) if seen else np.dtype(np.float64)
+
+
+def as_dtype(x, dtype: np.dtype) -> np.ndarray:
+    """``x`` as an array of ``dtype`` (no copy when it already is one)."""
+    return np.asarray(x, dtype=dtype)
+
+
+# --------------------------------------------------------------------------- infinite vectors
+def limit_direction(v: np.ndarray) -> np.ndarray:
+    """Replace each vector holding an infinite component by its limit direction.
+
+    ``v`` with infinite components is read as ``lim_{t->inf}`` of a vector whose infinite
+    components grow like ``t``: the unit vector of ``sign(v) * isinf(v)``, so ``(inf, 0, 0)``
+    acts as ``(1, 0, 0)`` instead of giving ``inf * 0 = NaN`` in a dot product. Finite vectors
+    (and vectors with a NaN) are returned unchanged. The whole-array test keeps the common
+    all-finite case free of extra work.
+    """
+    inf = np.isinf(v)
+    if not inf.any():
+        return v
+    rows = inf.any(axis=-1, keepdims=True) & ~np.isnan(v).any(axis=-1, keepdims=True)
+    lim = np.where(inf, np.sign(v), 0).astype(v.dtype)
+    lim = lim / np.sqrt(np.sum(lim * lim, axis=-1, keepdims=True, dtype=v.dtype)).clip(min=1)
+    return np.where(rows, lim, v)
+
+
+def dot_limited(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Dot product over the last axis, broadcasting; infinite vectors as limit directions.
+
+    The components are added in order (``x + y + z``), as the compiled kernels add them.
+    """
+    a = limit_direction(a)
+    b = limit_direction(b)
+    with np.errstate(over="ignore", invalid="ignore"):
+        return dot(a, b)
+
+
+@numba.njit(**JIT)
+def limit_scalar(x, y, z, zero, one):
+    """:func:`limit_direction` of one vector ``(x, y, z)``."""
+    if not (math.isinf(x) or math.isinf(y) or math.isinf(z)):
+        return x, y, z
+    if x != x or y != y or z != z:
+        return x, y, z
+    lx = (one if x > zero else -one) if math.isinf(x) else zero
+    ly = (one if y > zero else -one) if math.isinf(y) else zero
+    lz = (one if z > zero else -one) if math.isinf(z) else zero
+    r = math.sqrt(lx * lx + ly * ly + lz * lz)
+    if r < one:
+        r = one
+    return lx / r, ly / r, lz / r
+
+
+# --------------------------------------------------------------------------- normalise
+def normalize(v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Unit vector and length of ``v`` (..., 3), without overflow, NaN only from NaN.
+
+    Scales by the largest component before squaring (no overflow or underflow for any finite
+    vector); a zero vector gives the zero vector and length 0; a vector with an infinite
+    component gives its limit direction and length inf; a NaN component gives the zero vector
+    and length NaN.
+
+    Returns
+    -------
+    unit : (..., 3) ndarray, same dtype as ``v``
+    length : (...) ndarray
+
+    Examples
+    --------
+    >>> u, length = normalize(np.array([3e200, 4e200, 0.0]))
+    >>> u.tolist(), float(length)
+    ([0.6000000000000001, 0.8, 0.0], 5e+200)
+    """
+    m = max_abs(v)[..., None]  # per column (numpy's length-3 reductions are slow), NaN propagating
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+        u = np.where(m > 0, v / np.where(m > 0, m, 1), 0).astype(v.dtype)
+        u = np.where(np.isinf(m), np.where(np.isinf(v), np.sign(v), 0), u).astype(v.dtype)
+        r = np.sqrt(dot(u, u))[..., None]  # in u's dtype, the components added in order
+        unit = np.where(r > 0, u / np.where(r > 0, r, 1), 0).astype(v.dtype)
+        length = np.where(np.isinf(m), np.inf, m * r)[..., 0].astype(v.dtype)
+    return unit, length
+
+
+@numba.njit(**JIT)
+def normalize_scalar(x, y, z, zero, one):
+    """:func:`normalize` of one vector: ``(unit x, unit y, unit z, length)``."""
+    ax, ay, az = abs(x), abs(y), abs(z)
+    if ax != ax or ay != ay or az != az:
+        m = ax + ay + az  # NaN, as np.max gives
+    else:
+        m = ax
+        if ay > m:
+            m = ay
+        if az > m:
+            m = az
+    if m > zero:
+        ux, uy, uz = x / m, y / m, z / m
+    else:
+        ux, uy, uz = zero, zero, zero
+    if math.isinf(m):
+        ux = ((one if x > zero else -one) if math.isinf(x) else zero)
+        uy = ((one if y > zero else -one) if math.isinf(y) else zero)
+        uz = ((one if z > zero else -one) if math.isinf(z) else zero)
+    r = math.sqrt(ux * ux + uy * uy + uz * uz)
+    if r > zero:
+        ux, uy, uz = ux / r, uy / r, uz / r
+    else:
+        ux, uy, uz = zero, zero, zero
+    length = m * r
+    if math.isinf(m):
+        length = m
+    return ux, uy, uz, length
+
+
+# --------------------------------------------------------------------------- clamped pow
+def pow_clamped(base: np.ndarray, exponent: np.ndarray) -> np.ndarray:
+    """``min(base, 1) ** exponent`` for ``base >= 0`` with C's ``pow`` conventions, no warnings.
+
+    ``0 ** 0 = 1`` (C99 / GLSL ``pow``), ``0 ** e = 0`` for ``e > 0``, ``0 ** e = inf`` for
+    ``e < 0`` (an exponent outside the documented range), ``1 ** e = 1``, ``x ** 0 = 1`` for
+    every ``x``, NaN included.
+
+    The bases are cosines: a rounded dot product of unit vectors can exceed 1 by a few ulps
+    (float32: 1 + 2^-23), which a large exponent amplifies past 1 (1.0000001^1e4 = 1.001), so
+    the base is clamped to <= 1 first and the factor stays in [0, 1]. ``np.minimum`` keeps NaN.
+    """
+    with np.errstate(divide="ignore", over="ignore", invalid="ignore", under="ignore"):
+        return np.power(np.minimum(base, base.dtype.type(1)), exponent)
+
+
+@numba.njit(**JIT)
+def pow_clamped_scalar(base, exponent, zero, one):
+    """:func:`pow_clamped` of one base: ``min(base, 1) ** exponent`` (NaN propagates), C's pow.
+
+    ``x ** 0 = 1`` for every ``x`` (NaN included) in C and numpy: that case skips the libm call
+    (exponent 0 is the default of GL's spot exponent and shininess).
+    """
+    if exponent == zero:
+        return one
+    return (one if base > one else base) ** exponent
+
+
+# --------------------------------------------------------------------------- 0·inf := 0
+def term(k: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """``k * x`` with ``0 * inf := 0``: a zero coefficient (or a zero power of d) kills the term.
+
+    Every product of the lighting equation is a coefficient times a light quantity; the limit
+    of a term whose coefficient is exactly 0 is 0 whatever the other factor, and GL programs
+    rely on it (a material without specular reflects no specular light, even at ``att = inf``).
+    """
+    with np.errstate(invalid="ignore", over="ignore"):
+        return np.where((k == 0) | (x == 0), k.dtype.type(0), k * x)
+
+
+@numba.njit(**JIT)
+def term_scalar(k, x, zero):
+    """:func:`term` of two scalars."""
+    return zero if (k == zero or x == zero) else k * x
+
+
+@numba.njit(**JIT)
+def maximum_scalar(x, lo):
+    """``np.maximum(x, lo)`` of two scalars: NaN propagates (Python's ``max`` would drop it)."""
+    return x if (x > lo or x != x) else lo
+
+
+# --------------------------------------------------------------------------- angles
+def cos_deg(angle_deg: np.ndarray) -> np.ndarray:
+    """``cos`` of an angle in degrees, exact at 0°, 90° and 180° (1, 0, -1).
+
+    Computed as ``sin(radians(90 - angle))``: ``np.cos(np.pi / 2)`` is ``6.1e-17``, which would
+    put the boundary of a 90° cone on the wrong side.
+    """
+    return np.sin(np.deg2rad(90.0 - angle_deg))

@@ -1,0 +1,27 @@
+"""The specular models: one module per model, found by listing this package.
+
+Each module states its model (numpy statement, scalar compiled parts, a
+:class:`~raylab.shading.registry.SpecularModel` record named ``MODEL``); this package collects
+the records into :data:`SPECULAR`, in the order of the module names, so adding a model is
+adding a module here (and its test, and its row in the README's table of models). The kernels'
+default code 0 is the first module, ``blinn_phong`` (OpenGL's model).
+"""
+
+from __future__ import annotations
+
+import importlib
+import pkgutil
+
+from raylab.shading.registry import Family
+
+__all__ = ["SPECULAR"]
+
+
+def _models():
+    for info in sorted(pkgutil.iter_modules(__path__), key=lambda i: i.name):
+        if not info.name.startswith("_"):
+            yield importlib.import_module(f"{__name__}.{info.name}").MODEL
+
+
+#: Every specular model, in code order.
+SPECULAR = Family("specular", _models())
