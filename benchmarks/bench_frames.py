@@ -11,11 +11,11 @@ Scenes: (a) ``benchmarks/scenes/direct.toml`` (20k-triangle sphere on a plane, p
 shadows, Phong shading, OpenGL equation, 1 spp) at 512x512 and 1024x1024; (b)
 ``benchmarks/scenes/glass.toml`` (the same with a glass sphere, Snell, depth 8); (c)
 ``configs/teapot_gallery.toml``. Each frame: median of 5 renders after a warm-up. The rays of one
-frame are recorded as they are cast (``Tracer.recording``) and re-cast by the backend alone in the
+frame are recorded as they are cast (``raylab.trace.RayLog.recording``) and re-cast by the backend alone in the
 same process, batches side by side on the tracer's threads as the frame's bands cast them
 (``Tracer.cast_only``), frames and re-casts timed alternately (medians of 5 each):
 ``ratio = frame / rays``. The frame is warm: ``render`` keeps the
-Embree scene of the same objects between calls (``raylab.scene_geometry.GEOMETRY_CACHE_SIZE``),
+Embree scene of the same objects between calls (``raylab.render.geometry.GEOMETRY_CACHE_SIZE``),
 so the BVH build is paid by the first frame only; the first (cold) frame and the build seconds
 are reported beside it. The pixel sweep reuses the geometry too (only the camera changes). Peak
 memory is the process's maximum RSS (``resource.getrusage``), so it is a high-water mark over
@@ -40,6 +40,9 @@ sys.path.insert(0, str(ROOT))
 
 from raylab.config import load_scene  # noqa: E402
 from raylab.render import render  # noqa: E402
+from raylab.runtime import keep_freed_memory  # noqa: E402
+
+keep_freed_memory()  # as the CLI and the experiment runner: frames reuse what earlier frames freed
 
 
 def median(fn, repeats=5):
@@ -76,6 +79,7 @@ def peak_memory_4k():
     code = (
         "import resource, sys, time; from dataclasses import replace; sys.path.insert(0, %r)\n"
         "from raylab.config import load_scene; from raylab.render import render\n"
+        "from raylab.runtime import keep_freed_memory; keep_freed_memory()\n"
         "s = load_scene(%r); s = replace(s, camera=replace(s.camera, width=3840, height=2160))\n"
         "t = time.perf_counter(); render(s); t = time.perf_counter() - t\n"
         "hwm = [l for l in open('/proc/self/status') if l.startswith('VmHWM')][0].split()[1]\n"

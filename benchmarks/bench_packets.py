@@ -1,10 +1,10 @@
-"""Embree 4 packets (raylab._embree_packets) against embreex ``EmbreeScene.run``.
+"""Embree 4 packets (raylab.trace.packets) against embreex ``EmbreeScene.run``.
 
 Run: ``python benchmarks/bench_packets.py`` (prints a table, writes results/bench_packets.json).
 
 Figures (2 cores shared with other sessions and a noisy host; Mrays/s, threads 1 / 2,
 last run, which wrote results/bench_packets.json; the module docstring of
-raylab/_embree_packets.py gives the ranges over two runs):
+benchmarks/README.md gives the ranges over two runs):
 
     case                                     icosphere5 (20k)  icosphere8 (1.3M)  sphere5+plane
     primary / embreex run                       8.7 /  14.4       5.2 /   9.1     13.7 /  18.4
@@ -54,7 +54,7 @@ import trimesh
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from raylab import _embree_packets as ep  # noqa: E402
+from raylab.trace import packets as ep  # noqa: E402
 
 WIDTH = HEIGHT = 1024
 REPEATS = 5

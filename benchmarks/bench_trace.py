@@ -49,7 +49,7 @@ def main() -> int:
         d32 = np.ascontiguousarray(dirs.reshape(-1, 3), dtype=np.float32)
         o32 = np.ascontiguousarray(np.broadcast_to(eye, d32.shape), dtype=np.float32)
         bare_tracer = Tracer([(mesh.vertices, mesh.faces)], threads=1, backend="embreex")
-        bare = median_time(lambda: bare_tracer._scene.run(o32, d32, output=1))
+        bare = median_time(lambda: bare_tracer._backend._scene.run(o32, d32, output=1))
         row = {"triangles": int(len(mesh.faces)), "rays": int(d32.shape[0]), "bare_embreex_s": bare}
         for backend in ("embreex", "packets") if packets_available() else ("embreex",):
             for threads in (1, 2):

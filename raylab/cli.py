@@ -145,6 +145,7 @@ def _render_command(args) -> int:
     from raylab.output import json_safe, write_exr, write_json, write_npy, write_png
     from raylab.plan import make_plan
     from raylab.render import render
+    from raylab.runtime import keep_freed_memory
 
     scene = _load_scene_with(scene_path, overrides)
     changes = {}
@@ -158,6 +159,7 @@ def _render_command(args) -> int:
         scene = scene.with_render(**changes)
     if args.explain:
         print(make_plan(scene).explain())
+    keep_freed_memory()  # the application's choice: keep freed memory for the next frame
     result = render(scene)
     stats = dict(result.stats, scene=str(args.scene))
     if overrides:

@@ -1,11 +1,15 @@
 """Row-wise helpers for (n, 3) arrays, written per column: numpy's reductions over a length-3
-last axis are several times slower than three element-wise operations on the columns."""
+last axis are several times slower than three element-wise operations on the columns.
+
+The compiled loops' house rules (``JIT``, ``check3``, ``maximum``) live here too: one statement
+of what every compiled twin of a row-wise numpy statement assumes."""
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 
-__all__ = ["any_positive", "dot", "max_abs", "norm", "unit"]
+__all__ = ["JIT", "any_positive", "check3", "dot", "max_abs", "maximum", "norm", "unit"]
 
 
 def dot(a, b):
@@ -34,3 +38,26 @@ def max_abs(v):
 def any_positive(v):
     """Row-wise ``any(v > 0)`` of an (n, 3) array -> (n,) bool."""
     return (v[..., 0] > 0) | (v[..., 1] > 0) | (v[..., 2] > 0)
+
+
+# ---------------------------------------------------------------------------------------
+# The same rules inside compiled loops (numba), shared by every module that has such loops
+# ---------------------------------------------------------------------------------------
+#: numba options of raylab's loops: cached on disk, GIL released, no ``fastmath`` (no FMA
+#: contraction, so each element's arithmetic is the numpy statement's, bit for bit) and numpy's
+#: error model (a division by zero gives inf or NaN as numpy does, never an exception).
+JIT = dict(cache=True, nogil=True, fastmath=False, error_model="numpy")
+
+
+@numba.njit(**JIT)
+def check3(a):
+    """Raise unless ``a`` has 3 columns: checked before a loop, it lets LLVM use the constant row
+    stride of an (n, 3) array in the caller's loop (the loops are unrolled by hand)."""
+    if a.shape[1] != 3:
+        raise ValueError("expected (n, 3) arrays")
+
+
+@numba.njit(**JIT)
+def maximum(x, lo):
+    """``np.maximum(x, lo)`` of two scalars: NaN propagates (``max`` would drop it)."""
+    return x if (x > lo or x != x) else lo

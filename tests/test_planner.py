@@ -179,7 +179,7 @@ def test_parallel_bands_give_the_serial_image(shading):
 def test_a_small_frame_runs_on_one_thread_and_a_large_one_in_parallel_bands():
     """Below MIN_BAND_RAYS rays per worker the frame is not split (thread launches would cost
     more); either way the image and the counts are those of one thread."""
-    from raylab import render as render_module
+    from raylab.render.bands import MIN_BAND_RAYS
 
     doc = _doc([{"position": [1.0, 3.0, 2.0, 1.0]}])
     for size, parallel in ((32, False), (256, True)):
@@ -188,7 +188,7 @@ def test_a_small_frame_runs_on_one_thread_and_a_large_one_in_parallel_bands():
         _, one = _run(doc)
         doc["render"] = {"threads": 2}
         _, two = _run(doc)
-        assert size * size < render_module.MIN_BAND_RAYS * 2 or parallel
+        assert size * size < MIN_BAND_RAYS * 2 or parallel
         assert two.stats["band_workers"] == (2 if parallel else 1)
         assert (two.stats["bands"] >= 4) == parallel
         np.testing.assert_array_equal(two.image, one.image)

@@ -281,7 +281,9 @@ def run_experiment(
         The run folder.
     """
     from raylab import output
+    from raylab.runtime import keep_freed_memory
 
+    keep_freed_memory()  # the application's choice: timed frames reuse what earlier frames freed
     experiment = path if isinstance(path, Experiment) else load_experiment(path, full=full)
     threads = (os.cpu_count() or 1) if threads is None else int(threads)
     if threads < 1:

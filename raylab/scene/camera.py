@@ -193,7 +193,7 @@ def camera_rays(camera: Camera, rows: slice | None = None, *, seed: int = 0, com
         its own stream, seeded by ``(seed, group)``, so a row's samples are the same whatever
         rows are generated with it (either projection).
     compiled : bool
-        Perspective: evaluate the formula below with its numba twin (``raylab._geometry_kernels``),
+        Perspective: evaluate the formula below with its numba twin (``raylab.scene.camera_directions``),
         or with numpy (the statement the tests compare it with). Orthographic rays are always
         the numpy statement (two broadcast sums, no normalisation).
 
@@ -241,7 +241,7 @@ def camera_rays(camera: Camera, rows: slice | None = None, *, seed: int = 0, com
     if compiled:
         import numba
 
-        from raylab._geometry_kernels import camera_directions, camera_directions_serial
+        from raylab.scene.camera_directions import camera_directions, camera_directions_serial
 
         out = np.empty((k * k, row_index.size, camera.width, 3))
         (camera_directions if numba.get_num_threads() > 1 else camera_directions_serial)(row_index.astype(np.float64), np.ascontiguousarray(offsets, dtype=np.float64),

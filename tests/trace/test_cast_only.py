@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from raylab.scene.geometry import make_sphere
-from raylab.trace import Tracer, packets_available
+from raylab.trace import RayLog, Tracer, packets_available
 
 BACKENDS = ["embreex"] + (["packets"] if packets_available() else [])
 
@@ -28,28 +28,21 @@ class _Spy:
 def _recorded(tracer, sizes):
     rng = np.random.default_rng(3)
     batches = []
-    tracer.recording = batches
+    log = RayLog(recording=batches)
     for k, n in enumerate(sizes):
         o = np.tile([0.0, 0.0, 5.0], (n, 1))
         d = rng.normal(size=(n, 3)) * [0.1, 0.1, 0.0] + [0.0, 0.0, -1.0]
         if k % 2:
-            tracer.occluded(o, d, tfar=np.full(n, 10.0))
+            tracer.occluded(o, d, tfar=np.full(n, 10.0), log=log)
         else:
-            tracer.intersect(o, d)
-    tracer.recording = None
+            tracer.intersect(o, d, log=log)
     return batches
 
 
 def _spy_on(tracer, monkeypatch):
     spy = _Spy()
-    if tracer.backend == "packets":
-        monkeypatch.setattr(tracer._packets, "intersect",
-                            lambda o, d, t, threads=1, **kw: spy.record("i", len(d), threads))
-        monkeypatch.setattr(tracer._packets, "occluded",
-                            lambda o, d, t, threads=1, **kw: spy.record("o", len(d), threads))
-    else:
-        monkeypatch.setattr(tracer, "_run_embreex",
-                            lambda o, d, t, occluded, threads=None: spy.record("o" if occluded else "i", len(d), threads))
+    monkeypatch.setattr(tracer._backend, "intersect", lambda rays, threads=None, **kw: spy.record("i", len(rays[1]), threads))
+    monkeypatch.setattr(tracer._backend, "occluded", lambda rays, threads=None, **kw: spy.record("o", len(rays[1]), threads))
     return spy
 
 

@@ -1,53 +1,21 @@
-"""Packet ray tracing on Embree 4 (``rtcIntersect16`` / ``rtcOccluded16``) from numba.
+"""The ``packets`` backend: Embree 4's ``rtcIntersect16`` / ``rtcOccluded16`` from numba.
 
 The embreex wheel ships Embree as ``site-packages/embreex.libs/libembree4-<hash>.so.4``
 but binds only the one-ray calls.  This module loads that same library with ctypes and
-casts rays sixteen at a time from numba-compiled loops that release the GIL.  It is a
-private backend: ``raylab/trace.py`` is its only client and the only other module that
-may talk to Embree.  embreex itself is imported here only to locate its package
-directory.
-
-Measured on this machine (2 shared cores, AVX-512, Embree 4.4.0,
-``benchmarks/bench_packets.py``: 1024x1024 camera rays on a unit icosphere, 57% hits, and
-on bench_frames' scene (a), a 20k-triangle sphere on a two-triangle plane, 59% hits;
-Mrays/s, median of 5, ranges over two runs; the host is shared and noisy, so the 2-thread
-column is the least reliable):
-
-=====================================  ===============  ===============  ===============
-query (threads 1 / 2)                  20k triangles    1.3M triangles   sphere + plane
-=====================================  ===============  ===============  ===============
-primary, embreex ``run``               4.8-8.7 / 14-15  4.6-5.2 / 9-10   13.6 / 18-19
-primary, 4x4 tiles, coherent flag      28-30 / 41-49    10-14 / 18-24    39-41 / 66-68
-primary, 4x4 tiles, incoherent flag    8.2-8.3 / 15-16  4.7-5.2 / 9      15 / 23-24
-shadow (hits in image order), embreex  6.7-6.9 / 10-11  2.5-3.0 / 3-5    9-13 / 14-15
-shadow (image order), coherent flag    21-22 / 32-37    2.8-4.4 / 7-9    21-28 / 52-59
-shadow (image order), incoherent flag  11 / 17-20       3.3 / 4.3-4.6    17-18 / 27-32
-shadow scattered (permuted), embreex   4.7-5.0 / 7.5-8  1.1-1.2 / 2-3    10-11 / 17
-shadow scattered, coherent flag        2.0-2.1 / 4      0.6-0.7 / 1-1.5  4.3-5.2 / 9
-shadow scattered, incoherent flag      4.2-4.3 / 8      1.1-1.3 / 2.2    11 / 17-20
-=====================================  ===============  ===============  ===============
-
-Primary rays on 4x4 tiles against embreex ``run`` on two threads, interleaved in one
-process (27 rounds of medians of 5): 3.4x median (quartiles 3.1-4.0x) on 20k triangles,
-2.5x (2.3-3.0x) on 1.3M; 3.4-3.6x on the sphere and plane (bench runs).  Build quality
-(``rtcSetSceneBuildQuality`` low / medium / high, geometry quality high) changed neither
-the speed (within 3%) nor the hits on these scenes, so the defaults stay; 8-wide packets
-(``rtcIntersect8``, 4x2 or 8x1 tiles) were 20-30% slower than 16-wide 4x4 tiles, 8x2 and
-16x1 tiles slower too, and 8x8 super-tile orders of the 4x4 tiles much slower.
+casts rays sixteen at a time from numba-compiled loops that release the GIL: primary rays on
+4x4 pixel tiles are several times faster than embreex's one-ray ``run`` (the measured figures,
+and the tile shapes, packet widths and build qualities that lost: benchmarks/README.md,
+"Packets").  :mod:`raylab.trace.tracer` is its only client (through :class:`PacketBackend`);
+embreex itself is imported here only to locate its package directory.
 
 Choice of query flag: ``intersect`` and ``occluded`` default to
-``RTC_RAY_QUERY_FLAG_COHERENT`` (2-3x faster on camera rays and on shadow rays cast from
-hits in image order).  On scattered rays the coherent flag is about 2x *slower* than the
-incoherent one, which is itself on par with embreex ``run``: callers with genuinely
-scattered batches (refraction, permuted rays) pass ``coherent=False``.  Packing and
-unpacking cost about 9 ms per million rays on one thread (about as much as the memory
-traffic of reading the rays and writing the hits here); the argument validation pass
-about 3 ms per million rays (memory-bound; splitting it over two threads measured 1-3%
-faster, within the noise, so it stays one pass). The tracer's own batches (``null_origin``
-given) skip that pass and the float32 conversion before it: each lane is rounded and, if
-degenerate, replaced by a null ray as it is packed (``_lane_ray``). That removed two passes
-over every batch, about 10% of a scene (a) frame at 1024² on one thread (py-spy: 7.4% in the
-conversion, 2.6% in the validation), 7% on two.
+``RTC_RAY_QUERY_FLAG_COHERENT`` (faster on camera rays and on shadow rays cast from hits in
+image order).  On scattered rays the coherent flag is *slower* than the incoherent one, which
+is itself on par with embreex ``run``: callers with genuinely scattered batches (refraction,
+permuted rays) pass ``coherent=False``.  The tracer's own batches (``null_origin`` given) skip
+the validation pass and the float32 conversion before it: each lane is rounded and, if
+degenerate, replaced by a null ray as it is packed (``_lane_ray``, on
+``raylab.trace.rays.ray_or_null``), which removes two passes over every batch.
 
 Exact ties: coherent packets resolve a ray through an edge shared by two triangles (both
 pass Embree's robust test at the same ``t``) differently from embreex's one-ray traversal,
@@ -56,7 +24,7 @@ can even give another ``t`` (an ulp off).  Hits within 2^-16 (barycentric) of an
 therefore cast again alone with ``rtcIntersect1``, which is what embreex calls.
 
 Threads: the calling thread works too; chunks of packets (8 per thread) go to whichever
-worker is free, from one pool reused by every call.
+worker is free, from one pool reused by every call (``raylab.runtime.thread_pool``).
 
 Conventions (identical to embreex ``EmbreeScene(robust=True).run(..., output=1)``):
 ``tnear = 0``; ``geomID`` is the mesh's index in the list given to ``PacketScene``;
@@ -70,7 +38,7 @@ lengths) before any Embree call; packet buffers are allocated 64-byte aligned he
 the alignment is checked both in Python and again inside the kernel (which then
 returns an error code instead of calling Embree).  A mistake at this level would crash
 the process or silently return wrong hits instead of raising, which is why
-``tests/test_embree_packets.py`` compares every hit against embreex.
+``tests/trace/test_packets.py`` compares every hit against embreex.
 """
 
 from __future__ import annotations
@@ -79,14 +47,14 @@ import ctypes
 import itertools
 import pathlib
 import threading
-from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 from numba import njit
 
-from raylab._geometry_kernels import ray_or_null
+from raylab import runtime
+from raylab.trace.rays import ray_or_null, tracer_rays
 
-__all__ = ["library_path", "available", "PacketScene"]
+__all__ = ["PacketBackend", "PacketScene", "available", "library_path"]
 
 # --- Embree 4.4.0 constants (include/embree4/rtcore_*.h) ---------------------------
 _RTC_DEVICE_PROPERTY_VERSION = 0
@@ -338,7 +306,7 @@ def _lane_ray(of, ostep, df, tfar, has_tfar, null_origin, sanitise, j):  # pragm
     """Ray ``j`` as float32 ``(ox, oy, oz, dx, dy, dz, tfar)``: origin ``j * ostep`` of ``of``
     (``ostep`` 0: one origin shared by every ray), direction ``j`` of ``df``, ``tfar[j]`` (inf
     without), each rounded to float32 as ``astype`` rounds. With ``sanitise``, a degenerate ray
-    becomes the null ray from ``null_origin`` (``_geometry_kernels.ray_or_null``, the rule of
+    becomes the null ray from ``null_origin`` (``raylab.trace.rays.ray_or_null``, the rule of
     ``pack_rays``), so the packets need no separate conversion or validation pass."""
     k = 3 * j * ostep
     ox, oy, oz = np.float32(of[k]), np.float32(of[k + 1]), np.float32(of[k + 2])
@@ -672,18 +640,6 @@ def _packet_count(n, width):
     return ((width + 3) // 4) * ((height + 3) // 4)
 
 
-_POOLS: dict[int, ThreadPoolExecutor] = {}
-
-
-def _pool(workers: int) -> ThreadPoolExecutor:
-    """The process-wide pool of `workers` threads (created once, reused by every call)."""
-    with _LOCK:
-        pool = _POOLS.get(workers)
-        if pool is None:
-            pool = _POOLS[workers] = ThreadPoolExecutor(workers, thread_name_prefix="raylab-embree")
-        return pool
-
-
 def _run_chunks(kernel, fns, scene, flags, n_packets, threads, width, rest):
     """Cast all packets on `threads` workers; returns the kernels' summed codes (>= 0).
 
@@ -710,7 +666,7 @@ def _run_chunks(kernel, fns, scene, flags, n_packets, threads, width, rest):
             total += code
         return total
 
-    futures = [_pool(n_workers - 1).submit(worker, w) for w in range(1, n_workers)]
+    futures = [runtime.thread_pool("embree", n_workers - 1).submit(worker, w) for w in range(1, n_workers)]
     try:
         codes = [worker(0)]
     finally:
@@ -833,7 +789,7 @@ class PacketScene:
             shared ``(1, 3)`` row; their values are not checked in a pass of their own:
             each degenerate ray (non-finite or zero direction, non-finite origin, ``tfar <=
             0`` or NaN) is packed as a null ray from this point (outside the scene), so it
-            reports a miss. What ``_geometry_kernels.pack_rays`` then a strict call would
+            reports a miss. What ``raylab.trace.rays.pack_rays`` then a strict call would
             give, without the conversion and validation passes over the batch.
         geometric_normals : bool
             False: ``ng`` is not unpacked (the tracer computes its own face normals) and
@@ -944,3 +900,34 @@ class PacketScene:
 
     def __exit__(self, *exc):
         self.close()
+
+
+class PacketBackend:
+    """The ``packets`` backend (``raylab.trace.backend.Backend``) on a :class:`PacketScene`: the
+    tracer's batches as they come (float32 or float64, one shared origin or one per ray), each
+    lane rounded and, if degenerate, made the null ray from ``null_origin`` as it is packed."""
+
+    name = "packets"
+    float32_copies = False  # rays() passes the arrays on: a recording needs its own float32 copies
+
+    def __init__(self, meshes, *, threads: int, null_origin: np.ndarray):
+        self._scene = PacketScene(meshes, robust=True)
+        self.threads = threads
+        self.null_origin = null_origin
+
+    def rays(self, origins, directions, tfar):
+        """The arrays as given (no pass over them: the packing converts and checks each lane)."""
+        return tracer_rays(origins, directions, tfar)
+
+    def intersect(self, rays, *, tile_width=None, threads=None, coherent=True):
+        t, prim, geom, u, v, _ = self._scene.intersect(
+            *rays, tile_width=tile_width, threads=threads or self.threads, coherent=coherent,
+            null_origin=self.null_origin, geometric_normals=False)  # the tracer takes its own face normals
+        return t, prim, geom, u, v
+
+    def occluded(self, rays, *, threads=None, coherent=True):
+        return self._scene.occluded(*rays, threads=threads or self.threads, coherent=coherent,
+                                    null_origin=self.null_origin)
+
+    def close(self) -> None:
+        self._scene.close()

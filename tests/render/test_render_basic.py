@@ -6,28 +6,19 @@ import numpy as np
 import pytest
 
 from raylab.config import scene_from_dict
-from raylab.render import render
+from raylab.render import SceneGeometry, render
 from raylab.scene.camera import camera_rays
+from scene_builders import BLACK, camera, scene_doc, sphere
 
 KD = (0.8, 0.5, 0.2)
 BACKGROUND = (0.1, 0.2, 0.3)
 
 
 def _scene(shading="exact", light_position=(0.0, 0.0, 1.0, 0.0), **light):
-    return {
-        "background": list(BACKGROUND),
-        "camera": {"position": [0.0, 0.0, 4.0], "look_at": [0.0, 0.0, 0.0], "fov_deg": 40.0, "width": 64, "height": 64},
-        "light_model": {"ambient": [0.0, 0.0, 0.0]},
-        "lights": [{"position": list(light_position), **light}],
-        "objects": [
-            {
-                "name": "ball",
-                "shape": {"type": "sphere", "radius": 1.0, "subdivisions": 6},
-                "material": {"ambient": [0.0, 0.0, 0.0], "diffuse": list(KD), "specular": [0.0, 0.0, 0.0]},
-                "shading": shading,
-            }
-        ],
-    }
+    ball = {"name": "ball", "shape": sphere(1.0, 6), "material": {"ambient": BLACK, "diffuse": list(KD), "specular": BLACK},
+            "shading": shading}
+    return scene_doc([ball], [{"position": list(light_position), **light}],
+                     camera=camera(fov_deg=40.0, width=64, height=64), background=BACKGROUND, ambient=BLACK)
 
 
 def _analytic_sphere(cam_pos, directions, radius=1.0):
@@ -123,11 +114,12 @@ def test_statistics_count_rays_and_hits():
 @pytest.mark.parametrize("shading", ["flat", "gouraud", "phong", "exact"])
 @pytest.mark.parametrize("kernels", ["compiled", "numpy"])
 @pytest.mark.parametrize("shadows", [True, False])
-def test_shading_into_the_image_equals_the_float64_buffer(monkeypatch, shading, kernels, shadows):
+def test_shading_into_the_image_equals_the_float64_radiance(shading, kernels, shadows):
     """Frames of one sample without transmission are shaded straight into the float32 image;
-    the same frame through the float64 colour buffer, copied into the image, is the same bit
-    for bit (both round each colour once), background included."""
-    import raylab.render as render_module
+    that image is the float64 radiance of the same rays rounded once, bit for bit, background
+    included."""
+    from raylab.render.frame import Frame
+    from raylab.render.radiance import radiance
 
     config = _scene(shading, light_position=(2.0, 3.0, 4.0, 1.0))
     config["objects"].append({"name": "floor", "shape": {"type": "plane", "size": [6.0, 6.0]},
@@ -135,25 +127,29 @@ def test_shading_into_the_image_equals_the_float64_buffer(monkeypatch, shading, 
     config["render"] = {"kernels": kernels, "shadows": shadows}
     scene = scene_from_dict(config)
     direct = render(scene)
-    monkeypatch.setattr(render_module, "_SHADE_INTO_IMAGE", False)
-    buffered = render(scene)
+    geometry = SceneGeometry(scene, threads=1)
+    try:
+        frame = Frame(scene, geometry).for_band(ray_threads=None)
+        eye, dirs = camera_rays(scene.camera, seed=scene.render.seed)
+        hits = geometry.tracer.intersect(eye.reshape(-1, 3), dirs.reshape(-1, 3), tile_width=scene.camera.width)
+        colour = radiance(frame, dirs.reshape(-1, 3), hits, 0)
+    finally:
+        geometry.close()
+    assert colour.dtype == np.float64
     assert 0 < np.count_nonzero(direct.object_id >= 0) < direct.object_id.size  # hits and misses
-    np.testing.assert_array_equal(direct.image, buffered.image)
-    np.testing.assert_array_equal(direct.depth, buffered.depth)
-    np.testing.assert_array_equal(direct.object_id, buffered.object_id)
+    np.testing.assert_array_equal(direct.image.reshape(-1, 3), colour.astype(np.float32))
     assert np.all(direct.image[direct.object_id < 0] == np.float32(BACKGROUND))
 
 
 @pytest.mark.parametrize("two_side", [False, True])
 @pytest.mark.parametrize("local_viewer", [False, True])
 @pytest.mark.parametrize("shadows", [True, False])
-def test_objects_shaded_together_equal_object_by_object(monkeypatch, two_side, local_viewer, shadows):
+def test_objects_shaded_together_equal_object_by_object(two_side, local_viewer, shadows):
     """The compiled renderer lights the Phong hits of all objects of a band in one call, looks up
-    the flat and Gouraud ones side by side, and casts each batch's shadow rays together; object by
-    object gives the same frame bit for bit, with materials, model methods and sides differing
-    between objects."""
-    import raylab.render as render_module
-
+    the flat and Gouraud ones side by side, and casts each batch's shadow rays together; the numpy
+    statement shades object by object. Both give the same frame (within the compiled light
+    terms' tolerance against the numpy model functions) and the same rays and shadow tests, with
+    materials, model methods and sides differing between objects."""
     config = {
         "background": [0.1, 0.1, 0.2],
         "camera": {"position": [0.3, 1.2, 4.0], "look_at": [0.0, 0.2, 0.0], "width": 80, "height": 64},
@@ -179,11 +175,10 @@ def test_objects_shaded_together_equal_object_by_object(monkeypatch, two_side, l
         ],
         "render": {"shadows": shadows},
     }
-    scene = scene_from_dict(config)
-    together = render(scene)
-    monkeypatch.setattr(render_module, "_BATCH_GROUPS", False)
-    apart = render(scene)
+    together = render(scene_from_dict({**config, "render": {"shadows": shadows, "kernels": "compiled"}}))
+    apart = render(scene_from_dict({**config, "render": {"shadows": shadows, "kernels": "numpy"}}))
     assert len(np.unique(together.object_id)) == 7  # every object and the background in view
-    np.testing.assert_array_equal(together.image, apart.image)
+    # the compiled light terms round differently from numpy's in the last float32 place (6e-8 seen)
+    np.testing.assert_allclose(together.image, apart.image, rtol=0, atol=1e-6)
     assert together.stats["rays"] == apart.stats["rays"]
     assert together.stats["lights"] == apart.stats["lights"]

@@ -15,11 +15,11 @@ import numpy as np
 import pytest
 import trimesh
 
-from raylab import _embree_packets as ep
+from raylab.trace import packets as ep
 
 pytestmark = pytest.mark.skipif(not ep.available(), reason="Embree 4 packet backend unavailable")
 
-DATA = pathlib.Path(__file__).resolve().parents[1] / "raylab" / "data"
+DATA = pathlib.Path(__file__).resolve().parents[2] / "raylab" / "data"
 
 
 def _mesh(m):
@@ -431,7 +431,7 @@ def test_tracer_rays_cast_as_pack_rays_then_a_checked_call(sphere, shared, dtype
     """``null_origin`` batches (float64 or float32, shared origin, degenerate rays) give exactly
     what the two-pass path gives: ``pack_rays`` (rounding, null rays) then a checked float32 call.
     20 x 20 image (edge tiles partially active) and flat packets of a count that is no multiple of 16."""
-    from raylab._geometry_kernels import pack_rays
+    from raylab.trace.rays import pack_rays
 
     rng = np.random.default_rng(7)
     n = 400
@@ -466,7 +466,7 @@ def test_each_lane_is_packed_as_pack_rays_writes_it(shared):
     """What the kernels pack per lane (``_lane_ray``) is ``pack_rays``' ray, bit for bit: the
     rounding and the null ray in place of each degenerate one (which Embree would otherwise see:
     a NaN, an infinite or a zero-length ray misses either way, so hits alone cannot tell)."""
-    from raylab._geometry_kernels import pack_rays
+    from raylab.trace.rays import pack_rays
 
     rng = np.random.default_rng(11)
     n = 64

@@ -3,7 +3,9 @@
 import numpy as np
 import pytest
 
-from raylab import _geometry_kernels as kernels
+from raylab.render import frame, shadows, surfaces, transmission
+from raylab.scene import camera_directions
+from raylab.trace import hits, rays
 from raylab.shading.interpolation import phong_normals
 from raylab.trace import OFFSET_GAMMA, error_bound, offset_origins
 
@@ -24,7 +26,7 @@ def test_phong_normals_kernel_matches_numpy():
     u[:5], v[:5] = 0.0, 0.5  # exactly cancelling: (1-u-v) n3 + (u+v) n7 = 0.5 n3 - 0.5 n3
     want = phong_normals(vn, faces[local], u, v, fn[local])
     got = np.empty((2000, 3))
-    kernels.phong_normals(vn, faces, local, u, v, np.arange(2000), fn, got)
+    hits.phong_normals(vn, faces, local, u, v, np.arange(2000), fn, got)
     np.testing.assert_allclose(got, want, rtol=1e-14, atol=1e-15)
     np.testing.assert_array_equal(got[:5], fn[local[:5]])  # the fallback
     # rows of the hit arrays, in any order, repeated; a miss (face -1) gives zero
@@ -33,7 +35,7 @@ def test_phong_normals_kernel_matches_numpy():
     face = local.copy()
     face[rows[10]] = -1
     some = np.empty((700, 3))
-    kernels.phong_normals(vn, faces, face, u, v, rows, fn, some)
+    hits.phong_normals(vn, faces, face, u, v, rows, fn, some)
     np.testing.assert_array_equal(some[10], [0.0, 0.0, 0.0])
     keep = np.arange(700) != 10
     np.testing.assert_array_equal(some[keep], got[rows[keep]])
@@ -53,7 +55,7 @@ def test_shadow_ray_kernel_matches_offset_origins():
     short = OFFSET_GAMMA * (np.abs(light).max() + np.abs(want_o).max(axis=1))
     want_t = np.where(dist > short, 1 - short / np.where(dist > 0, dist, 1), 0.0)
     o, d, t = np.empty((1000, 3)), np.empty((1000, 3), np.float32), np.empty(1000, np.float32)
-    kernels.shadow_rays(p, ng, err, np.arange(1000), light, float(np.abs(light).max()), OFFSET_GAMMA, o, d, t)
+    shadows.shadow_rays(p, ng, err, np.arange(1000), light, float(np.abs(light).max()), OFFSET_GAMMA, o, d, t)
     np.testing.assert_allclose(o, want_o, rtol=1e-15)
     np.testing.assert_allclose(d, want_d.astype(np.float32), rtol=1e-6)
     np.testing.assert_allclose(t, want_t.astype(np.float32), rtol=1e-7)
@@ -61,12 +63,12 @@ def test_shadow_ray_kernel_matches_offset_origins():
     # a subset by index gives the same rows
     sub = np.array([5, 900, 17])
     o2, d2, t2 = np.empty((3, 3)), np.empty((3, 3), np.float32), np.empty(3, np.float32)
-    kernels.shadow_rays(p, ng, err, sub, light, float(np.abs(light).max()), OFFSET_GAMMA, o2, d2, t2)
+    shadows.shadow_rays(p, ng, err, sub, light, float(np.abs(light).max()), OFFSET_GAMMA, o2, d2, t2)
     np.testing.assert_array_equal(o2, o[sub])
     np.testing.assert_array_equal(t2, t[sub])
     # float32 origins (what Embree casts in opaque scenes) are the float64 ones rounded, the rest unchanged
     o3, d3, t3 = np.empty((1000, 3), np.float32), np.empty((1000, 3), np.float32), np.empty(1000, np.float32)
-    kernels.shadow_rays(p, ng, err, np.arange(1000), light, float(np.abs(light).max()), OFFSET_GAMMA, o3, d3, t3)
+    shadows.shadow_rays(p, ng, err, np.arange(1000), light, float(np.abs(light).max()), OFFSET_GAMMA, o3, d3, t3)
     np.testing.assert_array_equal(o3, o.astype(np.float32))
     np.testing.assert_array_equal(d3, d)
     np.testing.assert_array_equal(t3, t)
@@ -100,7 +102,7 @@ def test_pack_rays_edge_cases_match_a_per_ray_rule():
     tf = rng.uniform(-1, 10, n)
     tf[11:16] = [np.nan, 0.0, -0.0, np.inf, 1e-50]  # 1e-50 rounds to 0 in float32
     null = np.array([5.0, 6.0, 7.0], np.float32)
-    from raylab._geometry_kernels import pack_rays
+    from raylab.trace.rays import pack_rays
 
     for shared in (True, False):
         for given in (True, False):
@@ -141,7 +143,7 @@ def test_shadow_rays_non_finite_inputs_follow_the_plain_loop():
     short0 = float(np.abs(light).max())
     index = np.arange(n)[::-1].copy()
     o, d, t = np.empty((n, 3)), np.empty((n, 3), np.float32), np.empty(n, np.float32)
-    kernels.shadow_rays(p, ng, err, index, light, short0, OFFSET_GAMMA, o, d, t)
+    shadows.shadow_rays(p, ng, err, index, light, short0, OFFSET_GAMMA, o, d, t)
     with np.errstate(all="ignore"):
         for i, j in enumerate(index):
             s = (light[0] - p[j, 0]) * ng[j, 0] + (light[1] - p[j, 1]) * ng[j, 1] + (light[2] - p[j, 2]) * ng[j, 2]
@@ -162,9 +164,8 @@ def test_shadow_rays_non_finite_inputs_follow_the_plain_loop():
 
 
 def test_media_after_interface_matches_the_numpy_stacks():
-    """The compiled medium-stack update against transmission's numpy statement (_without, _top,
-    _with), on random stacks with holes, repeats, full stacks and empty ones."""
-    from raylab.transmission import _top, _with, _without
+    """The compiled medium-stack update against transmission's numpy statement
+    (media_after_interface_numpy), on random stacks with holes, repeats, full stacks and empty ones."""
 
     rng = np.random.default_rng(5)
     m, depth = 3000, 5
@@ -173,17 +174,15 @@ def test_media_after_interface_matches_the_numpy_stacks():
     stacks[200:400] = rng.integers(0, 4, size=(200, depth))  # full stacks
     geom = rng.integers(0, 4, size=m)
     leaving = rng.random(m) < 0.5
-    outside = np.where(leaving[:, None], _without(stacks, geom), stacks)
-    want_enclosing = _top(outside)
-    want_crossed = np.where(leaving[:, None], outside, _with(stacks, geom))
+    want_enclosing, want_crossed = transmission.media_after_interface_numpy(stacks, geom, leaving)
     enclosing, crossed = np.empty(m, np.int64), np.empty_like(stacks)
-    kernels.media_after_interface(stacks, geom, leaving, enclosing, crossed)
+    transmission.media_after_interface(stacks, geom, leaving, enclosing, crossed)
     np.testing.assert_array_equal(enclosing, want_enclosing)
     np.testing.assert_array_equal(crossed, want_crossed)
     # by hand: entering object 2 from inside 0 pushes it; leaving 0 from inside [0, 2] pops 0
     one = np.array([[0, -1, -1], [0, 2, -1]])
     e, c = np.empty(2, np.int64), np.empty_like(one)
-    kernels.media_after_interface(one, np.array([2, 0]), np.array([False, True]), e, c)
+    transmission.media_after_interface(one, np.array([2, 0]), np.array([False, True]), e, c)
     np.testing.assert_array_equal(e, [0, 2])
     np.testing.assert_array_equal(c, [[0, 2, -1], [-1, 2, -1]])
 
@@ -200,11 +199,11 @@ def test_barycentric_rows_is_the_numpy_sum():
     w = np.stack([1 - u[rows] - v[rows], u[rows], v[rows]], axis=1)[:, :, None]
     want = np.sum(values[faces[prim[rows]]] * w, axis=1)
     got = np.empty((321, 3))
-    kernels.barycentric_rows(values, faces, prim, u, v, rows, got)
+    surfaces.barycentric_rows(values, faces, prim, u, v, rows, got)
     np.testing.assert_array_equal(got, want)  # the same products, summed in the same order
     # at a vertex (u = v = 0) the value is that vertex's, exactly
     u[rows[0]] = v[rows[0]] = 0.0
-    kernels.barycentric_rows(values, faces, prim, u, v, rows[:1], got[:1])
+    surfaces.barycentric_rows(values, faces, prim, u, v, rows[:1], got[:1])
     np.testing.assert_array_equal(got[0], values[faces[prim[rows[0]], 0]])
 
 
@@ -214,10 +213,10 @@ def test_face_centroids_are_the_numpy_mean():
     faces = rng.integers(0, 50, size=(70, 3))
     index = rng.permutation(70)[:40]
     got = np.empty((40, 3))
-    kernels.face_centroids(vertices, faces, index, got)
+    surfaces.face_centroids(vertices, faces, index, got)
     np.testing.assert_array_equal(got, vertices[faces[index]].mean(axis=1))
     one = np.array([[0.0, 0.0, 0.0], [3.0, 0.0, 0.0], [0.0, 6.0, 0.0]])
-    kernels.face_centroids(one, np.array([[0, 1, 2]]), np.array([0]), got[:1])
+    surfaces.face_centroids(one, np.array([[0, 1, 2]]), np.array([0]), got[:1])
     np.testing.assert_array_equal(got[0], [1.0, 2.0, 0.0])  # by hand
 
 
@@ -238,7 +237,7 @@ def test_group_hits_splits_as_the_numpy_masks_do():
     for two_side in (False, True):
         order = np.empty(idx.size, np.int64)
         starts = np.empty(2 * n_objects + 1, np.int64)
-        kernels.group_hits(idx, geom, n_objects, two_side, d, ng, order, starts)
+        surfaces.group_hits(idx, geom, n_objects, two_side, d, ng, order, starts)
         back = vectors.dot(d[idx], ng[idx]) > 0 if two_side else np.zeros(idx.size, bool)
         for oi in range(n_objects):
             for side in (0, 1):
@@ -257,7 +256,7 @@ def test_put_rows_is_fancy_assignment():
     values = rng.random(40) < 0.5
     want = out.copy()
     want[rows] = values
-    kernels.put_rows(values, rows, out)
+    shadows.put_rows(values, rows, out)
     np.testing.assert_array_equal(out, want)
 
 
@@ -270,7 +269,7 @@ def test_fill_misses_writes_only_the_missed_rows(dtype):
     out = np.full((200, 3), -7.0, dtype)
     want = out.copy()
     want[~hit] = background
-    kernels.fill_misses(hit, background, out)
+    frame.fill_misses(hit, background, out)
     np.testing.assert_array_equal(out, want)
     assert np.all(out[hit] == -7.0) and 0 < hit.sum() < 200
 
@@ -284,8 +283,8 @@ def test_serial_camera_directions_equal_the_parallel_ones():
     for offsets in (np.full((1, 1, 1, 2), 0.5), rng.random((4, 32, 50, 2))):
         samples = offsets.shape[0]
         a, b = np.empty((samples, 32, 50, 3)), np.empty((samples, 32, 50, 3))
-        kernels.camera_directions(rows, offsets, 50.0, 64.0, 0.7, 0.5, right, up, forward, a)
-        kernels.camera_directions_serial(rows, offsets, 50.0, 64.0, 0.7, 0.5, right, up, forward, b)
+        camera_directions.camera_directions(rows, offsets, 50.0, 64.0, 0.7, 0.5, right, up, forward, a)
+        camera_directions.camera_directions_serial(rows, offsets, 50.0, 64.0, 0.7, 0.5, right, up, forward, b)
         np.testing.assert_array_equal(a, b)
         np.testing.assert_allclose(np.linalg.norm(b, axis=-1), 1.0, rtol=1e-15)
 
@@ -312,7 +311,7 @@ def test_sphere_surface_points_are_exact_surface_points_bit_for_bit():
         with np.errstate(all="ignore"):
             want = exact_surface_points(Sphere(radius), p, d)
             got = np.empty_like(p)
-            kernels.sphere_surface_points(p, d, radius, NEWTON_ITERATIONS, got)
+            surfaces.sphere_surface_points(p, d, radius, NEWTON_ITERATIONS, got)
         np.testing.assert_array_equal(got, want)
         moved = np.flatnonzero(np.any(got != p, axis=1) & np.all(np.isfinite(p), axis=1))
         assert moved.size > n // 2  # the ordinary hits were refined onto the sphere

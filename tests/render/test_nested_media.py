@@ -5,29 +5,22 @@ import pytest
 
 from raylab.config import scene_from_dict
 from raylab.render import render
+from scene_builders import BLACK, box, camera, emissive, glass, scene_doc, sphere
 
 
 def _doc(objects, mode="snell"):
-    return {
-        "background": [0.0, 0.0, 0.0],
-        "camera": {"position": [0.0, 0.0, 5.0], "look_at": [0.0, 0.0, 0.0], "fov_deg": 30.0, "width": 48, "height": 48},
-        "render": {"transmission": mode, "shadows": False, "max_depth": 8},
-        "light_model": {"ambient": [0.0, 0.0, 0.0]},
-        "lights": [],
-        "objects": objects
-        + [{"name": "wall", "shape": {"type": "box", "size": [8.0, 8.0, 0.1]}, "translate": [0.0, 0.0, -3.0],
-            "material": {"emission": [0.9, 0.5, 0.1], "ambient": [0.0, 0.0, 0.0], "diffuse": [0.0, 0.0, 0.0]},
-            "shading": "flat"},
-           {"name": "stripes", "shape": {"type": "box", "size": [0.3, 8.0, 0.1]}, "translate": [0.4, 0.0, -2.9],
-            "material": {"emission": [0.1, 0.2, 0.9], "ambient": [0.0, 0.0, 0.0], "diffuse": [0.0, 0.0, 0.0]},
-            "shading": "flat"}],
-    }
+    backdrop = [
+        {"name": "wall", "shape": box([8.0, 8.0, 0.1]), "translate": [0.0, 0.0, -3.0],
+         "material": emissive([0.9, 0.5, 0.1]), "shading": "flat"},
+        {"name": "stripes", "shape": box([0.3, 8.0, 0.1]), "translate": [0.4, 0.0, -2.9],
+         "material": emissive([0.1, 0.2, 0.9]), "shading": "flat"},
+    ]
+    return scene_doc(objects + backdrop, camera=camera((0.0, 0.0, 5.0), fov_deg=30.0),
+                     render={"transmission": mode, "shadows": False, "max_depth": 8}, background=BLACK, ambient=BLACK)
 
 
 def _glass(name, radius, ior):
-    return {"name": name, "shape": {"type": "sphere", "radius": radius, "subdivisions": 4}, "shading": "phong",
-            "material": {"ambient": [0.0, 0.0, 0.0], "diffuse": [0.0, 0.0, 0.0], "specular": [0.0, 0.0, 0.0],
-                         "transparency": 0.0, "ior": ior}}
+    return glass(name, sphere(radius, 4), t=0.0, ior=ior, shading="phong")
 
 
 @pytest.mark.parametrize("mode", ["snell", "fresnel"])

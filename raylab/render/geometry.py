@@ -4,8 +4,8 @@
 vertices and normals, face normals, the tracer); :func:`raylab.render.render` takes one from a
 small cache (``GEOMETRY_CACHE_SIZE`` entries, least recently used dropped first), so timing
 repeats, an experiment's warm-up and timed renders, and material or light sweeps pay the BVH
-build once. An entry serves one render at a time (a frame's ray counters live on its tracer): a
-render on another thread that finds it in use builds its own.
+build once. An entry serves one render at a time: a render on another thread that finds it in
+use builds its own. The cache is registered with :mod:`raylab.runtime` (``clear_caches``).
 """
 
 from __future__ import annotations
@@ -17,13 +17,15 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from raylab import vectors
+from raylab import runtime
 from raylab.trace import Tracer
+from raylab.vectors import unit
 
-__all__ = ["GEOMETRY_CACHE_SIZE", "SceneGeometry", "clear_geometry_cache"]
+__all__ = ["GEOMETRY_CACHE_SIZE", "SceneGeometry", "WorldMesh", "borrowed_geometry", "clear_geometry_cache",
+           "geometry_key", "transform_points"]
 
 
-def _transform_points(matrix, points):
+def transform_points(matrix, points):
     """``M p`` for rows of points (affine 4x4 ``matrix``)."""
     return points @ matrix[:3, :3].T + matrix[:3, 3]
 
@@ -33,11 +35,10 @@ def _normal_matrix(matrix):
     return np.linalg.inv(matrix[:3, :3]).T
 
 
-_unit = vectors.unit
-
-
 @dataclass
-class _WorldMesh:
+class WorldMesh:
+    """One object's mesh in world space (what shading reads besides the tracer)."""
+
     vertices: np.ndarray  # world (V, 3)
     faces: np.ndarray  # (F, 3) local vertex indices, outward winding
     vertex_normals: np.ndarray  # world unit (V, 3)
@@ -55,7 +56,7 @@ class SceneGeometry:
     """
 
     def __init__(self, scene, *, threads=None, backend="auto"):
-        self.key = _geometry_key(scene)
+        self.key = geometry_key(scene)
         self.meshes = []
         for obj in scene.objects:
             m = obj.world_from_object
@@ -63,12 +64,12 @@ class SceneGeometry:
             faces = np.asarray(shape.faces, dtype=np.int64)
             if np.linalg.det(m[:3, :3]) < 0:  # a mirror flips the winding: keep it outward
                 faces = faces[:, ::-1]
-            vertices = _transform_points(m, np.asarray(shape.vertices, dtype=np.float64))
+            vertices = transform_points(m, np.asarray(shape.vertices, dtype=np.float64))
             nmat = _normal_matrix(m)
-            normals = _unit(np.asarray(shape.vertex_normals, dtype=np.float64) @ nmat.T)
+            normals = unit(np.asarray(shape.vertex_normals, dtype=np.float64) @ nmat.T)
             corners = vertices[faces]
-            face_normals = _unit(np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0]))
-            self.meshes.append(_WorldMesh(vertices, faces, normals, face_normals, np.linalg.inv(m), nmat))
+            face_normals = unit(np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0]))
+            self.meshes.append(WorldMesh(vertices, faces, normals, face_normals, np.linalg.inv(m), nmat))
         self.tracer = Tracer([(w.vertices, w.faces, w.vertex_normals) for w in self.meshes], threads=threads,
                              backend=backend)
 
@@ -77,7 +78,8 @@ class SceneGeometry:
         self.tracer.close()
 
 
-def _geometry_key(scene):
+def geometry_key(scene):
+    """What a scene's geometry depends on: each object's shape identity and transform."""
     return tuple((id(o.shape), o.world_from_object.tobytes()) for o in scene.objects)
 
 
@@ -108,14 +110,14 @@ def _drop(entry):
 
 
 @contextmanager
-def _borrowed_geometry(scene, threads, backend):
+def borrowed_geometry(scene, threads, backend):
     """``(SceneGeometry, cached)`` for ``scene``'s objects, held for one render.
 
     The key is each object's shape identity and transform, plus the threads and the backend.
-    A frame's ray counters live on its tracer, so a render on another thread that finds the
-    entry in use builds a private geometry (not cached, closed afterwards).
+    A render on another thread that finds the entry in use builds a private geometry (not
+    cached, closed afterwards).
     """
-    key = (_geometry_key(scene), threads, backend)
+    key = (geometry_key(scene), threads, backend)
     with _geometry_cache_lock:
         entry = _geometry_cache.get(key)
         if entry is not None and entry.busy.acquire(blocking=False):
@@ -155,3 +157,6 @@ def clear_geometry_cache() -> None:
     with _geometry_cache_lock:
         while _geometry_cache:
             _drop(_geometry_cache.popitem()[1])
+
+
+runtime.register_cache("render geometry", clear_geometry_cache)

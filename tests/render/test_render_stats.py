@@ -29,14 +29,15 @@ import numba
 import numpy as np
 import pytest
 
-from raylab import _kernel_load
 from raylab.config import read_toml, scene_from_dict
 from raylab.keypath import apply_override
 from raylab.plan import make_plan
-from raylab.render import KERNEL_LOAD, _Timer, count_nonfinite_pixels, render
+from raylab.render import KERNEL_LOAD, StageTimer, count_nonfinite_pixels, render
+from raylab.render import timer as stage_timer
 from raylab.scene.camera import camera_rays
+from scene_builders import camera, plane, scene_doc
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def _config(path, **overrides):
@@ -89,13 +90,13 @@ def test_timer_books_numba_compiler_time_to_kernel_load_not_to_the_stage():
     def add_one(x):
         return x + 1.0
 
-    timer = _Timer()
-    before = _kernel_load.compiler_seconds()
+    timer = StageTimer()
+    before = stage_timer.compiler_seconds()
     start = time.perf_counter()
     with timer("camera"):
         add_one(1.0)
     elapsed = time.perf_counter() - start
-    loaded = _kernel_load.compiler_seconds() - before
+    loaded = stage_timer.compiler_seconds() - before
     assert loaded > 0
     assert timer.seconds[KERNEL_LOAD] == pytest.approx(loaded, rel=1e-12)
     assert timer.seconds["camera"] >= 0
@@ -110,7 +111,7 @@ def test_a_compile_on_another_thread_is_not_booked_by_this_threads_timer():
     def twice(x):
         return 2.0 * x
 
-    timer = _Timer()
+    timer = StageTimer()
     other = threading.Thread(target=twice, args=(1.0,))
     with timer("shading"):
         other.start()
@@ -270,12 +271,8 @@ def test_count_nonfinite_pixels_counts_planted_values():
 # ------------------------------------------------------------------------------ plan summary
 def _plan_doc(lights, objects=None, **render_opts):
     matte = {"ambient": [0.2, 0.2, 0.2], "diffuse": [0.7, 0.6, 0.5], "specular": [0.0, 0.0, 0.0]}
-    return {
-        "camera": {"position": [0.0, 2.0, 4.0], "look_at": [0.0, 0.0, 0.0], "width": 16, "height": 12},
-        "render": render_opts,
-        "lights": lights,
-        "objects": objects or [{"name": "floor", "shape": {"type": "plane", "size": [6.0, 6.0]}, "material": matte}],
-    }
+    return scene_doc(objects or [{"name": "floor", "shape": plane([6.0, 6.0]), "material": matte}], lights,
+                     camera=camera((0.0, 2.0, 4.0), width=16, height=12), render=render_opts)
 
 
 def test_plan_summary_of_the_default_scene():

@@ -5,21 +5,18 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from raylab import scene_geometry as cache_module
 from raylab.config import scene_from_dict
 from raylab.render import SceneGeometry, clear_geometry_cache, render
+from raylab.render import geometry as cache_module
+from scene_builders import camera, plane, scene, scene_doc, sphere
 
 
 def _scene(x=0.0):
-    return scene_from_dict({
-        "camera": {"position": [0.0, 0.5, 3.0], "look_at": [0.0, 0.0, 0.0], "width": 32, "height": 24},
-        "lights": [{"position": [1.0, 3.0, 2.0, 1.0]}],
-        "objects": [
-            {"name": "ball", "shape": {"type": "sphere", "subdivisions": 3}, "translate": [x, 0.0, 0.0],
-             "material": "gold", "shading": "phong"},
-            {"name": "floor", "shape": {"type": "plane", "size": [6.0, 6.0]}, "translate": [0.0, -1.0, 0.0]},
-        ],
-    }, source="t")
+    return scene(scene_doc([
+        {"name": "ball", "shape": sphere(subdivisions=3), "translate": [x, 0.0, 0.0], "material": "gold",
+         "shading": "phong"},
+        {"name": "floor", "shape": plane([6.0, 6.0]), "translate": [0.0, -1.0, 0.0]},
+    ], [{"position": [1.0, 3.0, 2.0, 1.0]}], camera=camera((0.0, 0.5, 3.0), width=32, height=24)), source="t")
 
 
 @pytest.fixture(autouse=True)
@@ -92,7 +89,7 @@ def test_a_render_finding_the_geometry_in_use_builds_its_own():
     """A frame's counters live on its tracer: two renders never share one at the same time."""
     scene = _scene()
     first = render(scene, threads=1)
-    with cache_module._borrowed_geometry(scene, 1, "auto") as (held, cached):
+    with cache_module.borrowed_geometry(scene, 1, "auto") as (held, cached):
         assert cached
         other = render(scene, threads=1)  # as a render on another thread would, meanwhile
         assert other.stats["geometry"]["source"] == "built"
@@ -100,7 +97,7 @@ def test_a_render_finding_the_geometry_in_use_builds_its_own():
         assert other.stats["rays"] == first.stats["rays"]
         clear_geometry_cache()  # dropped while held: still usable until released
         assert held.tracer.intersect(np.zeros(3) + [0.0, 0.5, 3.0], np.array([[0.0, -0.1, -1.0]])).hit.all()
-    assert held.tracer._packets is None and held.tracer._scene is None  # closed on release
+    assert held.tracer._backend is None  # closed on release
     assert render(scene, threads=1).stats["geometry"]["source"] == "built"
 
 

@@ -1,6 +1,6 @@
 """The transmission pass (issue 5): blend vs Snell vs Fresnel through the renderer.
 
-Expected values are derived by hand from the documented rules (raylab.transmission,
+Expected values are derived by hand from the documented rules (raylab.render.transmission,
 raylab.render._transmitted_visibility, docs/transparency.md), never printed by the code:
 
 - ior equal to the medium's: no interface bends a ray and R = 0, so Snell = Fresnel = blend;
@@ -25,7 +25,7 @@ from raylab.config import scene_from_dict
 from raylab.experiment import TimingRule, apply_override, load_experiment, run_experiment
 from raylab.render import render
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 EXPERIMENT = ROOT / "configs" / "experiments" / "transparency.toml"
 MODES = ("blend", "snell", "fresnel")
 

@@ -7,18 +7,13 @@ import pytest
 
 from raylab.config import scene_from_dict
 from raylab.render import render
+from scene_builders import BLACK, scene_doc
+from scene_builders import camera as camera_table
 
 
 def _doc(objects, lights, *, width=48, height=48, camera=None, shadows=True, ambient=(0.0, 0.0, 0.0), **render_opts):
-    return {
-        "background": [0.0, 0.0, 0.0],
-        "camera": camera or {"position": [0.0, 0.0, 4.0], "look_at": [0.0, 0.0, 0.0], "fov_deg": 40.0,
-                             "width": width, "height": height},
-        "render": {"shadows": shadows, **render_opts},
-        "light_model": {"ambient": list(ambient)},
-        "lights": lights,
-        "objects": objects,
-    }
+    return scene_doc(objects, lights, camera=camera or camera_table(fov_deg=40.0, width=width, height=height),
+                     render={"shadows": shadows, **render_opts}, background=BLACK, ambient=ambient)
 
 
 def _render(doc):

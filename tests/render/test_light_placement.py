@@ -4,15 +4,15 @@ import numpy as np
 
 from raylab.config import scene_from_dict
 from raylab.render import render, resolve_lights
+from scene_builders import camera, scene_doc, sphere
 
 
 def _doc(attach, light_position, camera_position=(0.0, 0.0, 4.0), translate=(0.0, 0.0, 0.0), rotate=(0.0, 0.0, 0.0)):
-    return {
-        "camera": {"position": list(camera_position), "look_at": [0.0, 0.0, 0.0], "width": 24, "height": 24},
-        "lights": [{"position": list(light_position), "attach": attach, "spot_direction": [0.0, 0.0, -1.0],
-                    "spot_cutoff_deg": 45.0}],
-        "objects": [{"name": "ball", "shape": {"type": "sphere"}, "translate": list(translate), "rotate_deg": list(rotate)}],
-    }
+    return scene_doc(
+        [{"name": "ball", "shape": sphere(), "translate": list(translate), "rotate_deg": list(rotate)}],
+        [{"position": list(light_position), "attach": attach, "spot_direction": [0.0, 0.0, -1.0],
+          "spot_cutoff_deg": 45.0}],
+        camera=camera(camera_position, width=24, height=24))
 
 
 def test_world_light_stays_where_it_is_given():

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 import trimesh
 
-from raylab.trace import Tracer, error_bound, offset_origins
+from raylab.trace import RayLog, Tracer, error_bound, offset_origins
 from reference_intersector import intersect_all
 
 BACKENDS = ["embreex", "packets"]
@@ -26,7 +26,8 @@ def test_hits_agree_with_numpy_intersector(backend, seed):
     origins = rng.uniform(-2, 2, size=(2000, 3))
     directions = rng.normal(size=(2000, 3))
     directions /= np.linalg.norm(directions, axis=1, keepdims=True)
-    hits = tracer.intersect(origins, directions)
+    log = RayLog()
+    hits = tracer.intersect(origins, directions, log=log)
     # The numpy reference sees the float32 rays Embree sees.
     t_ref, face_ref, _, _ = intersect_all(
         origins.astype(np.float32), directions.astype(np.float32), vertices.astype(np.float32), faces
@@ -49,7 +50,8 @@ def test_hits_agree_with_numpy_intersector(backend, seed):
     cos = np.abs(np.sum(normal * directions[finite], 1)) / np.linalg.norm(normal, axis=1)
     tolerance = 4e-7 * (1 + t_ref[finite]) / np.maximum(cos, 1e-3)
     assert np.all(np.abs(hits.t[finite] - t_ref[finite]) <= tolerance)
-    assert tracer.rays == {"primary": 2000}
+    assert log.rays == {"primary": 2000}  # counted in the caller's log, never on the shared tracer
+    assert not hasattr(tracer, "rays")
 
 
 @pytest.mark.parametrize("backend", BACKENDS)
@@ -139,7 +141,7 @@ def test_degenerate_rays_miss_and_never_reach_embree():
 
 
 def test_parallel_refinement_equals_serial():
-    from raylab import _geometry_kernels as k
+    from raylab.trace import hits as k
 
     rng = np.random.default_rng(3)
     vertices, faces = _random_mesh(rng, 200)

@@ -24,18 +24,25 @@ per RGB channel.
 
 Counted per frame (``Render.stats["stability"]``): every refraction event that was total internal
 reflection (Snell and Fresnel; one per channel path through dispersive glass), and, in
-``raylab.render._radiance``, every transmitted ray the depth limit stopped.
+``raylab.render.radiance``, every transmitted ray the depth limit stopped.
+
+The colour along each continued ray is the renderer's radiance again (surface, then
+transmission): :func:`transmitted` takes that function as its ``radiance`` argument, so this
+module and :mod:`raylab.render.radiance` do not import each other.
 """
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 
 from raylab import vectors
 from raylab.shading.transparency import fresnel, reflect, refract
 from raylab.trace import offset_origins
+from raylab.vectors import JIT
 
-__all__ = ["transmitted"]
+__all__ = ["media_after_interface", "media_after_interface_compiled", "media_after_interface_numpy",
+           "refract_compiled", "refract_numpy", "transmitted"]
 
 
 def _ior_table(frame, channel):
@@ -48,12 +55,10 @@ def _dispersive(frame, geom):
     return bool(frame.dispersive.any() and frame.dispersive[geom].any())
 
 
-def _continue(frame, origins_p, ng, error, directions, kind, depth, channel, media):
-    from raylab.render import _radiance
-
+def _continue(frame, origins_p, ng, error, directions, kind, depth, channel, media, radiance):
     origins = offset_origins(origins_p, ng, directions, error)
-    hits = frame.tracer.intersect(origins, directions, kind=kind, threads=frame.ray_threads)
-    return _radiance(frame, directions, hits, depth + 1, channel=channel, media=media)
+    hits = frame.tracer.intersect(origins, directions, kind=kind, threads=frame.ray_threads, log=frame.ray_log)
+    return radiance(frame, directions, hits, depth + 1, channel=channel, media=media)
 
 
 def _without(media, geom):
@@ -78,8 +83,39 @@ def _with(media, geom):
     return out
 
 
-def transmitted(frame, hits, directions, idx, depth, channel=None, media=None):
+def media_after_interface_numpy(stacks, geom, leaving):
+    """``(enclosing, crossed)`` of rays meeting the surface of object ``geom`` (one per row):
+    the innermost object enclosing the surface (−1: none), and the stacks after the crossing."""
+    outside_stacks = np.where(leaving[:, None], _without(stacks, geom), stacks)
+    enclosing = _top(outside_stacks)
+    crossed = np.where(leaving[:, None], outside_stacks, _with(stacks, geom))  # after refraction
+    return enclosing, crossed
+
+
+def media_after_interface_compiled(stacks, geom, leaving):
+    """:func:`media_after_interface_numpy` in one pass (:func:`media_after_interface`)."""
+    enclosing, crossed = np.empty(geom.shape[0], np.int64), np.empty_like(stacks)
+    media_after_interface(stacks, geom, leaving, enclosing, crossed)
+    return enclosing, crossed
+
+
+def refract_numpy(d, ng, eta):
+    """``shading.transparency.refract``: the bent directions and the total-internal-reflection mask."""
+    return refract(d, ng, eta)
+
+
+def refract_compiled(d, ng, eta):
+    """:func:`refract_numpy`'s values, bit for bit, compiled (``shading.kernels.refract_compiled``)."""
+    from raylab.shading.kernels import refract_compiled as bend
+
+    return bend(d, ng, eta)
+
+
+def transmitted(frame, hits, directions, idx, depth, channel=None, media=None, *, radiance):
     """Colour behind the transparent hits ``idx`` (m, 3), by the plan's transmission mode.
+
+    ``radiance(frame, directions, hits, depth, channel=, media=)``: the colour along continued
+    rays (``raylab.render.radiance.radiance``).
 
     ``media`` (n, max_depth + 1) int: per ray, the stack of objects it is inside (innermost
     last, −1 padding; None: all rays in the surrounding medium). Snell and Fresnel bend each ray
@@ -94,41 +130,30 @@ def transmitted(frame, hits, directions, idx, depth, channel=None, media=None):
     d = directions[idx]
     d = d / vectors.norm(d)[:, None]
     if mode == "blend":
-        return _continue(frame, p, ng, error, d, "transmission", depth, channel, None)
+        return _continue(frame, p, ng, error, d, "transmission", depth, channel, None, radiance)
     if channel is None and _dispersive(frame, hits.geom[idx]):
         out = np.empty((idx.size, 3))
         for c in range(3):
-            out[:, c] = transmitted(frame, hits, directions, idx, depth, channel=c, media=media)[:, c]
+            out[:, c] = transmitted(frame, hits, directions, idx, depth, channel=c, media=media,
+                                    radiance=radiance)[:, c]
         return out
     geom = hits.geom[idx].astype(np.int64)
     stacks = (np.full((idx.size, frame.plan.max_depth + 1), -1, np.int64) if media is None else media[idx])
     leaving = np.einsum("ij,ij->i", d, ng) > 0
     table = _ior_table(frame, channel)
     ior = table[geom, leaving.astype(np.int64)]
-    if frame.scene.render.kernels == "compiled":
-        from raylab._geometry_kernels import media_after_interface
-
-        enclosing, crossed = np.empty(idx.size, np.int64), np.empty_like(stacks)
-        media_after_interface(stacks, geom, leaving, enclosing, crossed)
-    else:
-        outside_stacks = np.where(leaving[:, None], _without(stacks, geom), stacks)
-        enclosing = _top(outside_stacks)
-        crossed = np.where(leaving[:, None], outside_stacks, _with(stacks, geom))  # after refraction
+    enclosing, crossed = frame.execution.media_after_interface(stacks, geom, leaving)
     n_outside = np.where(enclosing >= 0, table[np.maximum(enclosing, 0), 1], frame.scene.render.medium_ior)
     eta = ior / n_outside  # n_back / n_front of the outward normal ng
-    if frame.scene.render.kernels == "compiled":
-        from raylab.shading.kernels import refract_compiled
-
-        bent, tir = refract_compiled(d, ng, eta)  # refract's values, bit for bit
-    else:
-        bent, tir = refract(d, ng, eta)
+    bent, tir = frame.execution.refract(d, ng, eta)
     frame.total_internal_reflections += int(np.count_nonzero(tir))  # this level's (and channel's) TIR events
     if mode == "snell":
         out = np.empty((idx.size, 3))
         for mask, kind, after in ((~tir, "refraction", crossed), (tir, "reflection", stacks)):
             sel = np.flatnonzero(mask)
             if sel.size:
-                out[sel] = _continue(frame, p[sel], ng[sel], error[sel], bent[sel], kind, depth, channel, after[sel])
+                out[sel] = _continue(frame, p[sel], ng[sel], error[sel], bent[sel], kind, depth, channel, after[sel],
+                                     radiance)
         return out
     # fresnel: R · L_reflected + T · L_refracted
     cos_i = -np.einsum("ij,ij->i", d, ng)
@@ -137,10 +162,35 @@ def transmitted(frame, hits, directions, idx, depth, channel=None, media=None):
     sel = np.flatnonzero(r > 0)  # exact zeros cast nothing (e.g. η = 1: no interface at all)
     if sel.size:
         out[sel] = r[sel, None] * _continue(frame, p[sel], ng[sel], error[sel], reflect(d[sel], ng[sel]),
-                                            "reflection", depth, channel, stacks[sel])
+                                            "reflection", depth, channel, stacks[sel], radiance)
     sel = np.flatnonzero((~tir) & (t > 0))
     if sel.size:
         out[sel] += t[sel, None] * _continue(
-            frame, p[sel], ng[sel], error[sel], bent[sel], "refraction", depth, channel, crossed[sel]
+            frame, p[sel], ng[sel], error[sel], bent[sel], "refraction", depth, channel, crossed[sel], radiance
         )
     return out
+
+
+@numba.njit(**JIT)
+def media_after_interface(stacks, geom, leaving, enclosing, crossed):
+    """The medium stacks of rays meeting the surface of object ``geom`` (one per row).
+
+    The numpy statement (:func:`media_after_interface_numpy`): ``outside = _without(stacks, geom)`` where ``leaving``,
+    else ``stacks``; ``enclosing = _top(outside)`` (the innermost object enclosing the surface,
+    −1 for none); ``crossed`` = ``outside`` where leaving, else ``_with(stacks, geom)`` (the
+    stack after crossing the interface).
+    """
+    depth = stacks.shape[1]
+    for i in range(stacks.shape[0]):
+        g = geom[i]
+        last = -1
+        for k in range(depth):
+            v = stacks[i, k]
+            if leaving[i] and v == g:
+                v = -1
+            crossed[i, k] = v
+            if v >= 0:
+                last = k
+        enclosing[i] = crossed[i, last] if last >= 0 else -1
+        if not leaving[i]:  # entering: pushed on the first slot after the top (the innermost kept)
+            crossed[i, min(last + 1, depth - 1)] = g

@@ -1,0 +1,262 @@
+"""Frame setup: everything one render needs in world space, its counters, and how it executes.
+
+A :class:`Frame` is built once per render from the scene, its plan and its geometry: the
+objects' world meshes with their GL materials and model methods, the lights in world space
+(:func:`resolve_lights`), the viewer, the transparency and index tables, and the frame's own
+counters (hits, lights' shadow tests, the :class:`raylab.trace.RayLog` of the rays cast). Bands
+get a view of it with their own counters and timer (:meth:`Frame.for_band`), merged back at
+the end.
+
+It also chooses, once, how the per-hit passes run (:class:`Execution`): the numpy statements or
+their compiled twins (``render.kernels``), so no pass tests the option again.
+"""
+
+from __future__ import annotations
+
+import copy
+import sys
+import threading
+from collections.abc import Callable
+from dataclasses import dataclass, field, replace
+
+import numba
+import numpy as np
+
+from raylab import vectors
+from raylab.plan import make_plan
+from raylab.render import shadows, surfaces, transmission
+from raylab.render.timer import StageTimer
+from raylab.trace import RayLog
+from raylab.vectors import JIT, check3, unit
+
+__all__ = ["COMPILED", "EXECUTIONS", "NUMPY", "PASS_OWNERS", "Execution", "Frame", "SceneObject", "fill_background_compiled",
+           "fill_background_numpy", "fill_misses", "resolve_lights"]
+
+
+def resolve_lights(scene):
+    """World-space ``GLLight`` of every light, following its attachment.
+
+    GL transforms ``GL_POSITION`` by the modelview matrix current at ``glLight`` time (and
+    ``GL_SPOT_DIRECTION`` by its upper 3x3): ``attach = "camera"`` means eye space (the light
+    moves with the viewer), ``"object:NAME"`` that object's space, ``"world"`` the world.
+    """
+    by_name = {o.name: o for o in scene.objects}
+    world = []
+    for light in scene.lights:
+        if light.attach == "world":
+            matrix = np.eye(4)
+        elif light.attach == "camera":
+            matrix = scene.camera.world_from_eye()
+        else:
+            matrix = by_name[light.attach.removeprefix("object:")].world_from_object
+        gl = light.gl
+        position = matrix @ np.asarray(gl.position, dtype=np.float64)
+        if gl.position[3] != 0.0:
+            position = np.append(position[:3] / position[3], 1.0)
+        direction = matrix[:3, :3] @ np.asarray(gl.spot_direction, dtype=np.float64)
+        world.append(replace(gl, position=tuple(position), spot_direction=tuple(unit(direction))))
+    return world
+
+
+# ---------------------------------------------------------------------------------------
+# The background under misses
+# ---------------------------------------------------------------------------------------
+@numba.njit(**JIT)
+def fill_misses(hit, value, out):
+    """``out[~hit] = value`` ((n, 3) rows, ``value`` (3,)): the rows of hits are left for the
+    shading to write, so the background is not written under every hit first."""
+    check3(out)
+    for i in range(hit.shape[0]):
+        if not hit[i]:
+            out[i, 0] = value[0]
+            out[i, 1] = value[1]
+            out[i, 2] = value[2]
+
+
+def fill_background_numpy(hit, background, out):
+    """The background in every row of ``out`` ((n, 3), or None: a new float64 array); the
+    shading then overwrites the hits' rows."""
+    if out is None:
+        return np.broadcast_to(background, (hit.shape[0], 3)).copy()
+    out[...] = background
+    return out
+
+
+def fill_background_compiled(hit, background, out):
+    """The background under the misses only (``fill_misses``): the shading writes every hit."""
+    out = np.empty((hit.shape[0], 3)) if out is None else out
+    fill_misses(hit, background, out)
+    return out
+
+
+# ---------------------------------------------------------------------------------------
+# How the per-hit passes execute
+# ---------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Execution:
+    """The per-hit passes of one way of running a frame (``render.kernels``). Each compiled
+    pass is tested equal to its numpy statement, so the choice changes the speed, not the image
+    (beyond the rounding the tests allow)."""
+
+    name: str
+    fill_background: Callable  # (hit, background, out | None) -> (n, 3) out
+    shade: Callable  # (frame, hits, directions, idx, out, view) -> None: out[idx] = surface colours
+    lighting: Callable  # (frame, obj, side, points, normals, wo, *, rows, normal_sign, wo_from_rays)
+    face_centroids: Callable  # (vertices, faces, index) -> (m, 3) points where flat shading lights
+    gouraud_terms: Callable  # (obj, hits, sel, base_v, direct_v) -> (base, direct) at the hits
+    exact_points: Callable  # (analytic, p_obj, d_obj) -> points moved onto the analytic surface
+    shadowed_sum: Callable  # (base, direct, visibility, out, sel) -> None
+    media_after_interface: Callable  # (stacks, geom, leaving) -> (enclosing, crossed)
+    refract: Callable  # (d, ng, eta) -> (bent, tir)
+
+
+#: Which module owns each pass; a pass's two executions are named ``<pass>_numpy`` and
+#: ``<pass>_compiled`` there (the numpy statement beside its compiled twin).
+PASS_OWNERS = {
+    "fill_background": __name__,
+    "shade": surfaces.__name__,
+    "lighting": surfaces.__name__,
+    "face_centroids": surfaces.__name__,
+    "gouraud_terms": surfaces.__name__,
+    "exact_points": surfaces.__name__,
+    "shadowed_sum": shadows.__name__,
+    "media_after_interface": transmission.__name__,
+    "refract": transmission.__name__,
+}
+
+
+def _execution(name):
+    return Execution(name=name, **{p: getattr(sys.modules[owner], f"{p}_{name}") for p, owner in PASS_OWNERS.items()})
+
+
+NUMPY = _execution("numpy")
+COMPILED = _execution("compiled")
+EXECUTIONS = {e.name: e for e in (NUMPY, COMPILED)}
+
+
+# ---------------------------------------------------------------------------------------
+# The frame
+# ---------------------------------------------------------------------------------------
+@dataclass
+class SceneObject:
+    """One object as a frame shades it: world mesh, materials per side, methods, its caches."""
+
+    vertices: np.ndarray  # world (V, 3)
+    faces: np.ndarray  # (F, 3) local vertex indices
+    vertex_normals: np.ndarray  # world unit (V, 3)
+    face_normals: np.ndarray  # world unit (F, 3)
+    object_from_world: np.ndarray
+    normal_matrix: np.ndarray
+    analytic: object
+    shading: str
+    methods: dict
+    materials: tuple  # (front GLMaterial, back GLMaterial)
+    transparency: tuple  # (front t, back t)
+    ior: tuple  # (front, back): float or (3,) tuple
+    cache: dict = field(default_factory=dict)  # this frame's flat / Gouraud lighting (surfaces)
+
+
+class Frame:
+    """Everything one render needs, in world space, plus its counters."""
+
+    def __init__(self, scene, geometry, record_rays=None, timer=None):
+        self.scene = scene
+        self.timer = timer or StageTimer()  # the calling thread's
+        self.plan = make_plan(scene)
+        self.dtype = np.float32 if scene.render.precision == "float32" else np.float64
+        self.execution = EXECUTIONS[scene.render.kernels]
+        with self.timer("setup"):
+            self.objects = []
+            model = scene.light_model
+            for obj, world in zip(scene.objects, geometry.meshes):
+                front, back = obj.material, obj.back_material
+                self.objects.append(
+                    SceneObject(
+                        vertices=world.vertices,
+                        faces=world.faces,
+                        vertex_normals=world.vertex_normals,
+                        face_normals=world.face_normals,
+                        object_from_world=world.object_from_world,
+                        normal_matrix=world.normal_matrix,
+                        analytic=obj.shape.analytic,
+                        shading=obj.shading,
+                        methods=dict(
+                            specular_method=obj.specular or model.specular,
+                            attenuation_method=obj.attenuation or model.attenuation,
+                            spot_method=obj.spot or model.spot,
+                        ),
+                        materials=(self._gl_material(front), self._gl_material(back)),
+                        transparency=(float(front.transparency), float(back.transparency)),
+                        ior=(front.ior, back.ior),
+                    )
+                )
+            # per object and side (front, back): transparency t and the index of refraction per RGB
+            self.transparency = np.array([o.transparency for o in self.objects], dtype=np.float64).reshape(-1, 2)
+            self.sided_transparency = bool(np.any(self.transparency[:, 0] != self.transparency[:, 1]))
+            self.ior_rgb = np.array(  # an ior is a float or three (Material checks it); no numpy per object
+                [[(ior,) * 3 if isinstance(ior, (int, float)) else tuple(ior) for ior in o.ior] for o in self.objects],
+                dtype=np.float64,
+            ).reshape(-1, 2, 3)
+            self.dispersive = np.any(self.ior_rgb != self.ior_rgb[..., :1], axis=(1, 2))  # per object
+            self.tracer = geometry.tracer  # shared (cached between renders): never written to
+            self.ray_log = RayLog(recording=record_rays)  # this frame's rays, shared by its bands
+            self.lights = resolve_lights(scene)
+            self.active = [i for i, lp in enumerate(self.plan.lights) if lp.enabled]
+            cam = scene.camera
+            self.eye = np.asarray(cam.position, dtype=np.float64)
+            self.backward = -cam.basis()[2]
+            # GL's local viewer looks from p toward the eye-space origin, even under glOrtho (spec
+            # §2.14.1: VP_e = normalize(−p_e)): not along −d when the rays are parallel
+            self.view_from_eye = cam.orthographic and model.local_viewer
+            self.model_ambient = np.asarray(model.ambient[:3], dtype=np.float64)
+            self.background = np.asarray(scene.background, dtype=np.float64)
+            self.lit_hits = [0] * len(self.lights)
+            self.shadow_tested = [0] * len(self.lights)
+            self.hits = 0
+            self.depth_limit_fallbacks = 0  # transmitted rays stopped by max_depth (background instead)
+            self.total_internal_reflections = 0  # refraction events (Snell, Fresnel) that were TIR
+            self.ray_threads = None  # threads per ray batch (None: the tracer's)
+            self.cache_lock = threading.Lock()
+
+    def for_band(self, ray_threads=1) -> "Frame":
+        """A view of this frame for bands run on the calling thread: own timer (that thread's) and
+        counters; ``ray_threads`` per ray batch (1: the bands themselves run in parallel; None:
+        the tracer's)."""
+        band = copy.copy(self)
+        band.timer = StageTimer()
+        band.lit_hits = [0] * len(self.lights)
+        band.shadow_tested = [0] * len(self.lights)
+        band.hits = band.depth_limit_fallbacks = band.total_internal_reflections = 0
+        band.ray_threads = ray_threads
+        return band
+
+    def merge(self, band: "Frame") -> None:
+        """Add a band context's counters and stage seconds (thread-seconds) into this frame."""
+        for stage, seconds in band.timer.seconds.items():
+            self.timer.seconds[stage] = self.timer.seconds.get(stage, 0.0) + seconds
+        self.lit_hits = [a + b for a, b in zip(self.lit_hits, band.lit_hits)]
+        self.shadow_tested = [a + b for a, b in zip(self.shadow_tested, band.shadow_tested)]
+        self.hits += band.hits
+        self.depth_limit_fallbacks += band.depth_limit_fallbacks
+        self.total_internal_reflections += band.total_internal_reflections
+
+    def _gl_material(self, material):
+        gl = material.to_gl()
+        if not self.plan.specular:
+            gl = replace(gl, specular=(0.0, 0.0, 0.0, gl.specular[3]))
+        return gl
+
+    def viewer(self, points, directions=None):
+        """Unit ``wo`` at ``points``: toward the ray origin (local viewer) or ``(0,0,1)``-eye."""
+        if not self.scene.light_model.local_viewer:
+            return np.broadcast_to(self.backward, points.shape)
+        if directions is not None:
+            return -unit(directions)
+        return unit(self.eye - points)
+
+    def hit_transparency(self, hits, directions, idx):
+        """Transparency t of the material on the side each hit ``idx`` sees (1 = opaque)."""
+        if not self.sided_transparency:  # front and back alike: the side needs no dot product
+            return self.transparency[hits.geom[idx], 0]
+        back = vectors.dot(directions[idx], hits.ng[idx]) > 0
+        return self.transparency[hits.geom[idx], back.astype(np.int64)]

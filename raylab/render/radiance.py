@@ -1,0 +1,49 @@
+"""Radiance along rays: the background on a miss, else the surface colour, blended with what a
+transparent surface lets through.
+
+The one function the bands (primary rays) and the transmission pass (continued rays) both call;
+:mod:`raylab.render.transmission` receives it as an argument, so neither imports the other.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from raylab.render.transmission import transmitted
+
+__all__ = ["radiance"]
+
+
+def radiance(frame, directions, hits, depth, channel=None, media=None, out=None):
+    """Colour seen along rays with closest ``hits``: background on a miss, else the blend
+    ``t · I_surface + (1 − t) · I_behind`` (``t = 1``: opaque).
+
+    ``out``: an (n, 3) array to write the colours into (the image's rows, float32, where the
+    frame has one sample per pixel and no transmission: the colours are rounded once, as a
+    float64 buffer would be when copied into the image, so no float64 buffer and no copy per
+    band); a new float64 array by default.
+    """
+    out = frame.execution.fill_background(hits.hit, frame.background, out)
+    idx = np.flatnonzero(hits.hit)
+    frame.hits += idx.size if depth == 0 else 0
+    if idx.size == 0:
+        return out
+    with frame.timer("shading"):
+        # primary hits of an orthographic camera see a local viewer at the eye, not along -d
+        frame.execution.shade(frame, hits, directions, idx, out,
+                              hits.position - frame.eye if depth == 0 and frame.view_from_eye else None)
+    if frame.plan.transmission is None:
+        return out
+    t = frame.hit_transparency(hits, directions, idx)
+    through = np.flatnonzero(t < 1.0)
+    if through.size == 0:
+        return out
+    if depth >= frame.plan.max_depth:
+        behind = np.broadcast_to(frame.background, (through.size, 3))  # documented fallback
+        frame.depth_limit_fallbacks += through.size
+    else:
+        with frame.timer("transmission"):
+            behind = transmitted(frame, hits, directions, idx[through], depth, channel, media, radiance=radiance)
+    tt = t[through][:, None]
+    out[idx[through]] = tt * out[idx[through]] + (1.0 - tt) * behind  # out[idx] holds the surface colour
+    return out

@@ -1,0 +1,180 @@
+"""Shadows: each light's direct term times the visibility of that light from the shaded point.
+
+Visibility is a per-pixel factor multiplied into each light's direct (diffuse + specular) term,
+in every shading mode, from a shadow ray cast at the exact hit point; the light's ambient term
+is never shadowed. With shadows off (``render.shadows = false``) the image is OpenGL's
+fixed-function result, and Gouraud then clamps at the vertices exactly as GL does.
+
+Only points where a light's term can change the colour (``lit``: a channel > 0) cast a shadow
+ray. Opaque occluders block the light; each transparent surface crossed (t < 1) scales it by
+``1 − t``, so a closed glass object passes ``(1 − t)²`` (entering and leaving), the same rule
+in every transmission mode.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from raylab.trace import OFFSET_GAMMA, offset_origins
+from raylab.vectors import JIT, check3, unit
+
+__all__ = ["put_rows", "shadow_rays", "shadow_visibility", "shadowed_colour", "shadowed_sum_compiled",
+           "shadowed_sum_numpy"]
+
+
+def shadowed_colour(frame, base, direct, lit, source, rows, sel, out):
+    """``out[sel] = clip(base + Σ_l v_l · direct_l, 0, 1)``: each light's direct term times its
+    shadow visibility, from shadow rays cast at ``source`` (points, geometric normals, error
+    bounds) rows ``rows`` where the term can light (``lit``)."""
+    shadows = [frame.plan.lights[li].shadows for li in frame.active]
+    visibility = np.ones(direct.shape[:2], dtype=direct.dtype)
+    for k, li in enumerate(frame.active):
+        if shadows[k]:
+            need = np.flatnonzero(lit[k])
+            frame.shadow_tested[li] += need.size
+            if need.size:
+                with frame.timer("shadow"):
+                    vis = shadow_visibility(frame, *source, frame.lights[li], rows[need])
+                put_rows(vis, need, visibility[k])  # visibility[k, need] = vis, without the GIL
+                frame.lit_hits[li] += int(np.count_nonzero(vis))
+        else:
+            frame.lit_hits[li] += int(np.count_nonzero(lit[k]))
+    frame.execution.shadowed_sum(base, direct, visibility, out, sel)
+
+
+def shadowed_sum_numpy(base, direct, visibility, out, sel):
+    """``out[sel] = clip(base + Σ_l v_l · direct_l, 0, 1)``, ``v_l · direct_l`` in its dtype."""
+    colour = base
+    for k in range(direct.shape[0]):
+        colour = colour + direct[k] * visibility[k][:, None]
+    out[sel] = np.clip(colour, 0.0, 1.0)
+
+
+def shadowed_sum_compiled(base, direct, visibility, out, sel):
+    """:func:`shadowed_sum_numpy` in one compiled pass (``shading.kernels.shadowed_sum_compiled``)."""
+    from raylab.shading.kernels import shadowed_sum_compiled as shadowed_sum
+
+    shadowed_sum(base, direct, visibility, out, sel)
+
+
+def shadow_visibility(frame, points, ng, error, light, index):
+    """Visibility in [0, 1] of ``light`` from the points ``index`` (1: unoccluded), (m,): float64,
+    or bool (True: unoccluded) in a scene without transparent objects.
+
+    Origins are pushed past the hit's error bound along ``ng``, on the light's side; the ray
+    stops short of a positional light by the light position's own error bound.
+    """
+    position = np.asarray(light.position[:3], dtype=np.float64)
+    if light.position[3] == 0.0:
+        points, ng, error = points[index], ng[index], error[index]
+        directions = np.broadcast_to(unit(position), points.shape)
+        origins = offset_origins(points, ng, directions, error)
+        tfar = np.full(points.shape[0], np.inf)
+    else:  # compiled: origins pushed past the error bound, stopping short of the light
+        n = index.shape[0]
+        # float32 origins where only Embree reads them (it casts float32: the same rounding, half the
+        # memory); the walk through transparent occluders continues from them in float64
+        origins = np.empty((n, 3), np.float64 if frame.plan.transparent_objects else np.float32)
+        directions, tfar = np.empty((n, 3), np.float32), np.empty(n, np.float32)
+        shadow_rays(np.ascontiguousarray(points), np.ascontiguousarray(ng), np.ascontiguousarray(error),
+                    np.asarray(index, dtype=np.int64), position, max(abs(float(x)) for x in position),
+                    OFFSET_GAMMA, origins, directions, tfar)
+    occluded = frame.tracer.occluded(origins, directions, tfar=tfar, kind="shadow", threads=frame.ray_threads,
+                                     log=frame.ray_log)
+    if not frame.plan.transparent_objects:
+        return ~occluded
+    # only segments that meet something are walked surface by surface (an any-hit query first)
+    vis = np.ones(occluded.shape[0])
+    blocked = np.flatnonzero(occluded)
+    if blocked.size:
+        vis[blocked] = _transmitted_visibility(frame, origins[blocked], directions[blocked],
+                                               np.asarray(tfar)[blocked])
+    return vis
+
+
+def _transmitted_visibility(frame, origins, directions, tfar):
+    """Shadow rays through transparent surfaces: visibility ∏ (1 − t_k) over the surfaces crossed,
+    0 past an opaque one or past ``max_depth + 1`` transparent surfaces.
+
+    The rays still walking are kept compacted (``who``: their rows), so each step gathers only
+    the rays that crossed a transparent surface.
+    """
+    vis = np.ones(origins.shape[0])
+    who = np.arange(origins.shape[0])
+    o = np.asarray(origins, dtype=np.float64)
+    d = directions
+    remaining = np.asarray(tfar, dtype=np.float64)
+    for _ in range(frame.scene.render.max_depth + 1):
+        if who.size == 0:
+            break
+        hits = frame.tracer.intersect(o, d, tfar=remaining, kind="shadow", threads=frame.ray_threads,
+                                      log=frame.ray_log)
+        idx = np.flatnonzero(hits.hit)
+        t_obj = frame.hit_transparency(hits, d, idx)
+        vis[who[idx]] *= 1.0 - t_obj
+        keep = idx[t_obj < 1.0]
+        keep = keep[vis[who[keep]] > 0]
+        d = d[keep]
+        new_o = offset_origins(hits.position[keep], hits.ng[keep], d, hits.error[keep])
+        travelled = np.einsum("ij,ij->i", new_o - o[keep], d) / np.einsum("ij,ij->i", d, d)
+        o, remaining, who = new_o, remaining[keep] - travelled, who[keep]
+    else:
+        vis[who] = 0.0  # depth limit reached inside a chain of transparent occluders
+    return vis
+
+
+@numba.njit(**JIT)
+def shadow_rays(points, ng, error, index, light, light_short, gamma, origins, directions, tfar):
+    """Shadow rays toward a positional light from the points ``index`` (float32 out, for Embree).
+
+    origin = p + sign(ng·(L − p)) · error · ng (sign +1 where ng·(L − p) >= 0); direction = L − origin;
+    tfar = 1 − short / |direction| with short = γ (‖L‖∞ + ‖origin‖∞), 0 when |direction| <= short.
+    """
+    check3(points)
+    check3(ng)
+    check3(origins)
+    check3(directions)
+    lx = light[0]
+    ly = light[1]
+    lz = light[2]
+    for i in range(index.shape[0]):
+        j = index[i]
+        px = points[j, 0]
+        py = points[j, 1]
+        pz = points[j, 2]
+        nx = ng[j, 0]
+        ny = ng[j, 1]
+        nz = ng[j, 2]
+        s = (lx - px) * nx + (ly - py) * ny + (lz - pz) * nz
+        push = (1.0 if s >= 0.0 else -1.0) * error[j]
+        ox = px + push * nx
+        oy = py + push * ny
+        oz = pz + push * nz
+        dx = lx - ox
+        dy = ly - oy
+        dz = lz - oz
+        origins[i, 0] = ox
+        origins[i, 1] = oy
+        origins[i, 2] = oz
+        directions[i, 0] = dx
+        directions[i, 1] = dy
+        directions[i, 2] = dz
+        ax = abs(ox)
+        ay = abs(oy)
+        az = abs(oz)
+        mag = ax if ax > 0.0 else 0.0  # a NaN component is skipped
+        mag = ay if ay > mag else mag
+        mag = az if az > mag else mag
+        distance = math.sqrt(dx * dx + dy * dy + dz * dz)
+        short = gamma * (light_short + mag)
+        tfar[i] = 1.0 - short / distance if distance > short else 0.0
+
+
+@numba.njit(**JIT)
+def put_rows(values, rows, out):
+    """``out[rows] = values`` (1-D; numpy's fancy assignment holds the GIL, this does not)."""
+    for i in range(rows.shape[0]):
+        out[rows[i]] = values[i]
