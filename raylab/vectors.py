@@ -43,6 +43,15 @@ def any_positive(v):
 # ---------------------------------------------------------------------------------------
 # The same rules inside compiled loops (numba), shared by every module that has such loops
 # ---------------------------------------------------------------------------------------
+# Each compiled twin runs the same formula as a numpy function that stays its statement and its
+# test reference, element by element in the same order, without ``fastmath`` (no FMA
+# contraction), so its outputs are bit for bit the numpy statement's. What keeps the loops fast:
+# the three components are unrolled by hand; branches are selects (``a if c else b``) and a
+# running maximum is ``m = a if a > m else m`` (NaN skipped as by ``if a > m``); invariants are
+# hoisted (one shared origin, one sub-pixel offset per row get their own loop instead of a
+# runtime step or a modulo); ``(n, 3)`` arrays are checked to have 3 columns before the loop
+# (``check3``) so LLVM sees constant strides. Loops are serial unless a batch is large: numba's
+# parallel launch costs more than most passes (figures: benchmarks/README.md).
 #: numba options of raylab's loops: cached on disk, GIL released, no ``fastmath`` (no FMA
 #: contraction, so each element's arithmetic is the numpy statement's, bit for bit) and numpy's
 #: error model (a division by zero gives inf or NaN as numpy does, never an exception).

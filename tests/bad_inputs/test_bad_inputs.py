@@ -137,6 +137,7 @@ def test_bad_input_missing_output_folder(workdir, capsys):
     assert not target.parent.exists()
 
 
+@pytest.mark.slow
 def test_bad_input_good_scene_renders(workdir, capsys):
     """Control: the same machinery with a valid scene writes the three files (the corpus fails for
     the reason it states, not because the harness is broken)."""

@@ -26,6 +26,8 @@ import pytest
 from browser_env import chromium_or_skip, screenshot_dir
 from cdp import problems
 
+pytestmark = pytest.mark.slow  # a headless Chromium and a small suite's run (tens of seconds)
+
 CONFIGS = sorted((Path(__file__).resolve().parent / "configs").glob("*.toml"))
 NAMES = [p.stem for p in CONFIGS]  # each config's experiment name is its file's stem
 
