@@ -16,7 +16,7 @@ dot product with that rule   :func:`dot_limited`              (plain sum of limi
 robust normalise             :func:`normalize`                :func:`normalize_scalar`
 ``min(b, 1) ** e``, C pow    :func:`pow_clamped`              :func:`pow_clamped_scalar`
 ``k·x`` with ``0·inf := 0``  :func:`term`                     :func:`term_scalar`
-``np.maximum`` (keeps NaN)   ``np.maximum``                   :func:`maximum_scalar`
+``np.maximum`` (keeps NaN)   ``np.maximum``                   ``maximum_scalar``
 ``cos`` of degrees, exact    :func:`cos_deg`                  (computed once per call)
 ===========================  ===============================  ============================
 
@@ -24,11 +24,12 @@ Why each rule exists is in its docstring. The compiled forms take the constants 
 ``one`` from the caller: numba keeps float32 arithmetic float32 only if every constant is
 float32, so a kernel reads them from a parameter array of its working dtype.
 
-``JIT`` is the option set of every compiled loop of the shading kernels: no ``fastmath`` (no FMA
-contraction or reassociation, so each element's arithmetic is the numpy statement's, bit for
-bit), numpy's error model (``1 / 0`` gives ``inf`` as numpy does instead of raising), the GIL
-released. Scalar helpers are compiled without ``cache``: they are only ever compiled as part of
-a cached kernel, whose cache key covers them (see :mod:`raylab.shading.registry`).
+``JIT`` is the option set of every compiled loop of the shading kernels, ``raylab.vectors``'
+(the row-wise helpers' module, which also holds ``maximum``): no ``fastmath`` (no FMA contraction
+or reassociation, so each element's arithmetic is the numpy statement's, bit for bit), numpy's
+error model (``1 / 0`` gives ``inf`` as numpy does instead of raising), the GIL released; without
+``cache``: the scalar helpers are only ever compiled as part of a cached kernel, whose cache key
+covers them (see :mod:`raylab.shading.registry`).
 """
 
 from __future__ import annotations
@@ -38,6 +39,7 @@ import math
 import numba
 import numpy as np
 
+from raylab import vectors
 from raylab.vectors import dot, max_abs
 
 __all__ = [
@@ -57,8 +59,12 @@ __all__ = [
     "term_scalar",
 ]
 
-#: numba options of the scalar helpers and the shading kernels (kernels add ``cache=True``).
-JIT = dict(nogil=True, fastmath=False, error_model="numpy")
+#: numba options of the scalar helpers and the shading kernels: ``raylab.vectors.JIT``, the
+#: compiled loops' house options, without ``cache`` (the kernels add it, see the module).
+JIT = {key: value for key, value in vectors.JIT.items() if key != "cache"}
+
+#: ``np.maximum`` of two scalars (NaN propagates): ``raylab.vectors.maximum``.
+maximum_scalar = vectors.maximum
 
 
 # --------------------------------------------------------------------------- dtype rule
@@ -239,12 +245,6 @@ def term(k: np.ndarray, x: np.ndarray) -> np.ndarray:
 def term_scalar(k, x, zero):
     """:func:`term` of two scalars."""
     return zero if (k == zero or x == zero) else k * x
-
-
-@numba.njit(**JIT)
-def maximum_scalar(x, lo):
-    """``np.maximum(x, lo)`` of two scalars: NaN propagates (Python's ``max`` would drop it)."""
-    return x if (x > lo or x != x) else lo
 
 
 # --------------------------------------------------------------------------- angles

@@ -65,9 +65,6 @@ __all__ = [
 #: The registry's fingerprint: a closure variable of every cached kernel (its cache key).
 FINGERPRINT = fingerprint(SPECULAR, ATTENUATION, SPOT)
 
-#: ``np.maximum`` of two scalars; the name ``raylab._geometry_kernels`` imports.
-_maximum = maximum_scalar
-
 # The models' scalar functions by code (the registry's generated dispatchers).
 _specular_cosine = SPECULAR.dispatcher("cosine", "n0, n1, n2, wx, wy, wz, v0, v1, v2, cos_theta_i, zero, one")
 _specular_value = SPECULAR.dispatcher("value", "c, cos_theta_i, shininess, factor, zero, one")

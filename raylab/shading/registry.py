@@ -50,10 +50,11 @@ from pathlib import Path
 import numba
 import numpy as np
 
-from raylab import numerics
+from raylab import numerics, vectors
 from raylab.numerics import JIT, pow_clamped, pow_clamped_scalar
 
 __all__ = [
+    "SCALAR_JIT",
     "AttenuationModel",
     "Family",
     "Model",
@@ -66,6 +67,13 @@ __all__ = [
     "power_scalar",
     "specular_lobe",
 ]
+
+
+#: numba options of every model's scalar functions and of the dispatchers: inlined by numba
+#: itself (``inline="always"``), not left to LLVM's inliner, whose size threshold refused the
+#: larger lobes (a normalised half vector with its limits): the call stayed in the kernel's
+#: geometry loop, which then was not vectorised (twice the kernel's time).
+SCALAR_JIT = dict(JIT, inline="always")
 
 
 @dataclass(frozen=True)
@@ -198,18 +206,29 @@ class Family:
     def dispatcher(self, attribute: str, arguments: str):
         """A numba function ``dispatch(code, <arguments>)`` returning ``models[code].<attribute>(
         <arguments>)``, generated from the records (see the module); ``arguments`` is the
-        comma-separated parameter list of the scalar functions."""
-        functions = [getattr(m, attribute) for m in self.models]
+        comma-separated parameter list of the scalar functions. Models sharing a function share
+        its branch (fewer branches keep the kernels' loops within what LLVM unswitches and
+        vectorises)."""
+        functions = []  # each distinct function once, with the codes that use it
+        for code, model in enumerate(self.models):
+            f = getattr(model, attribute)
+            for entry in functions:
+                if entry[0] is f:
+                    entry[1].append(code)
+                    break
+            else:
+                functions.append((f, [code]))
         lines = [f"def dispatch_{self.kind}_{attribute}(code, {arguments}):"]
-        for k in range(len(functions) - 1):
-            lines += [f"    if code == {k}:", f"        return model_{k}({arguments})"]
+        for k, (_, codes) in enumerate(functions[:-1]):
+            test = " or ".join(f"code == {c}" for c in codes)
+            lines += [f"    if {test}:", f"        return model_{k}({arguments})"]
         lines.append(f"    return model_{len(functions) - 1}({arguments})")  # codes are checked by the caller
         source = "\n".join(lines) + "\n"
-        namespace = {f"model_{k}": f for k, f in enumerate(functions)}
+        namespace = {f"model_{k}": f for k, (f, _) in enumerate(functions)}
         exec(compile(source, f"<raylab.shading.registry: {self.kind}.{attribute} dispatch>", "exec"), namespace)
         dispatch = namespace[f"dispatch_{self.kind}_{attribute}"]
         dispatch.source = source
-        return numba.njit(**JIT)(dispatch)
+        return numba.njit(**SCALAR_JIT)(dispatch)
 
     def docs_row(self, model: Model) -> str:
         """The model's row of the README's table of models (``| model | name | formula | function |``)."""
@@ -228,8 +247,9 @@ class Family:
 
 def fingerprint(*families: Family) -> int:
     """A 63-bit hash of the source of every module defining a model of ``families``, of
-    :mod:`raylab.numerics` and of this module: the closure variable of the cached kernels."""
-    files = {Path(numerics.__file__), Path(__file__)}
+    :mod:`raylab.numerics` (and :mod:`raylab.vectors`, whose ``maximum`` it uses) and of this
+    module: the closure variable of the cached kernels."""
+    files = {Path(numerics.__file__), Path(vectors.__file__), Path(__file__)}
     for family in families:
         files.update(family.sources())
     h = hashlib.sha256()
@@ -245,7 +265,7 @@ def power(cos_s, cos_theta_i, shininess, factor):
     return pow_clamped(cos_s, shininess)
 
 
-@numba.njit(**JIT)
+@numba.njit(**SCALAR_JIT)
 def power_scalar(cos_s, cos_theta_i, shininess, factor, zero, one):
     """:func:`power` at one point."""
     return pow_clamped_scalar(cos_s, shininess, zero, one)
@@ -263,7 +283,7 @@ def normalized_power(cos_s, cos_theta_i, shininess, factor):
     return factor * pow_clamped(cos_s, shininess) * cos_theta_i
 
 
-@numba.njit(**JIT)
+@numba.njit(**SCALAR_JIT)
 def normalized_power_scalar(cos_s, cos_theta_i, shininess, factor, zero, one):
     """:func:`normalized_power` at one point, in its order: ``(factor · power) · cos θ_i``."""
     return factor * pow_clamped_scalar(cos_s, shininess, zero, one) * cos_theta_i
