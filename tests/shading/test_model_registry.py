@@ -225,3 +225,16 @@ def test_spot_statement_and_kernel_agree(name, dtype):
         assert expected.dtype == dtype
         for c in range(3):
             _same(amb[:, c], expected, ULPS["spot"])
+
+
+def test_the_cached_kernels_are_keyed_on_the_fingerprint(monkeypatch):
+    """numba keys a cached kernel on its closure: the fingerprint is the kernels' only closure
+    variable, and it changes when a model's source does (a stale kernel is never loaded)."""
+    from raylab.shading import kernels, registry
+
+    for kernel in (kernels._light_terms_kernel, kernels._lighting_kernel, kernels._refract_kernel):
+        assert [cell.cell_contents for cell in kernel.py_func.__closure__] == [kernels.FINGERPRINT]
+    assert registry.fingerprint(SPECULAR, ATTENUATION, SPOT) == kernels.FINGERPRINT
+    read = Path.read_bytes
+    monkeypatch.setattr(Path, "read_bytes", lambda self: read(self) + (b"#" if self.name == "phong.py" else b""))
+    assert registry.fingerprint(SPECULAR, ATTENUATION, SPOT) != kernels.FINGERPRINT
