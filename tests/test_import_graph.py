@@ -86,15 +86,6 @@ def _cycles(edges):
     return found
 
 
-#: Private imports in modules being rewritten by their owners (the shading registry, issue 15):
-#: listed so that this test catches every *new* one; entries go as those modules are rewritten.
-#: ``module: names`` (an entry that is no longer a violation is harmless).
-KNOWN_PRIVATE_IMPORTS = {
-    "raylab.shading.kernels": {"_cos_deg", "_float_dtype", "_method", "_normalize", "_check_eta"},
-    "raylab.shading.opengl": {"_float_dtype", "_normalize", "_term"},
-}
-
-
 def test_no_import_cycles_among_raylab_modules():
     cycles = _cycles(_graph(_modules()))
     assert not cycles, "import cycles:\n" + "\n".join(" -> ".join(c) for c in cycles)
@@ -108,7 +99,7 @@ def test_no_private_name_is_imported_from_another_raylab_module():
         private_module = [part for part in source.split(".") if part.startswith("_") and part != "__init__"]
         if private_module and source != module:
             bad.append(f"{path}:{line}: imports private module {source}")
-        elif name and name.startswith("_") and source != module and name not in KNOWN_PRIVATE_IMPORTS.get(module, ()):
+        elif name and name.startswith("_") and source != module:
             what = "private module" if f"{source}.{name}" in modules else "private name"
             bad.append(f"{path}:{line}: imports {what} {name} from {source}")
     assert not bad, "private imports across modules:\n" + "\n".join(bad)

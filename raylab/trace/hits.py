@@ -139,6 +139,15 @@ def refine_hits(t, prim, geom, u, v, face_offset, faces, vertices, face_normals,
     return hits
 
 
+@numba.njit(inline="always", **JIT)
+def _corner_weights(faces, f, u, v):
+    """Face ``f``'s barycentric weights ``(u, v, 1 − u − v)`` in float64 and its vertex indices:
+    ``p = (1 − u − v) v0 + u v1 + v v2``, Embree's convention."""
+    a = np.float64(u)
+    b = np.float64(v)
+    return a, b, 1.0 - a - b, faces[f, 0], faces[f, 1], faces[f, 2]
+
+
 @numba.njit(**JIT)
 def refine(t, prim, geom, u, v, face_offset, faces, vertices, face_normals, face_extent, gamma,
            t_out, position, ng, uu, vv, face_out, error):
@@ -162,12 +171,7 @@ def refine(t, prim, geom, u, v, face_offset, faces, vertices, face_normals, face
             error[i] = 0.0
             continue
         f = face_offset[geom[i]] + p
-        a = np.float64(u[i])
-        b = np.float64(v[i])
-        c = 1.0 - a - b
-        i0 = faces[f, 0]
-        i1 = faces[f, 1]
-        i2 = faces[f, 2]
+        a, b, c, i0, i1, i2 = _corner_weights(faces, f, u[i], v[i])
         mag = 0.0
         for k in range(3):
             x = c * vertices[i0, k] + a * vertices[i1, k] + b * vertices[i2, k]
@@ -210,12 +214,7 @@ def phong_normals(vertex_normals, faces, face, u, v, rows, face_normals, out):
             out[i, 1] = 0.0
             out[i, 2] = 0.0
             continue
-        a = np.float64(u[r])
-        b = np.float64(v[r])
-        c = 1.0 - a - b
-        i0 = faces[f, 0]
-        i1 = faces[f, 1]
-        i2 = faces[f, 2]
+        a, b, c, i0, i1, i2 = _corner_weights(faces, f, u[r], v[r])
         x = c * vertex_normals[i0, 0] + a * vertex_normals[i1, 0] + b * vertex_normals[i2, 0]
         y = c * vertex_normals[i0, 1] + a * vertex_normals[i1, 1] + b * vertex_normals[i2, 1]
         z = c * vertex_normals[i0, 2] + a * vertex_normals[i1, 2] + b * vertex_normals[i2, 2]

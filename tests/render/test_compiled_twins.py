@@ -316,3 +316,28 @@ def test_sphere_surface_points_are_exact_surface_points_bit_for_bit():
         moved = np.flatnonzero(np.any(got != p, axis=1) & np.all(np.isfinite(p), axis=1))
         assert moved.size > n // 2  # the ordinary hits were refined onto the sphere
         np.testing.assert_allclose(np.linalg.norm(got[moved], axis=1), radius, rtol=1e-9)  # its criterion
+
+
+def test_every_pass_has_its_numpy_statement_and_its_compiled_twin_beside_it():
+    """A frame chooses its execution once (``render.kernels``): every pass exists in both forms,
+    named ``<pass>_numpy`` and ``<pass>_compiled`` in the module that owns the pass."""
+    import sys
+    from dataclasses import fields
+
+    from raylab.config import scene_from_dict
+    from raylab.render.geometry import SceneGeometry
+
+    passes = {f.name for f in fields(frame.Execution)} - {"name"}
+    assert passes == set(frame.PASS_OWNERS)
+    for name, execution in frame.EXECUTIONS.items():
+        for p in passes:
+            assert getattr(execution, p) is getattr(sys.modules[frame.PASS_OWNERS[p]], f"{p}_{name}")
+    doc = {"camera": {"position": [0.0, 0.0, 3.0], "look_at": [0.0, 0.0, 0.0], "width": 8, "height": 8},
+           "objects": [{"name": "ball", "shape": {"type": "sphere", "subdivisions": 1}}]}
+    for kernels in ("numpy", "compiled"):
+        scene = scene_from_dict({**doc, "render": {"kernels": kernels}}, source="t")
+        geometry = SceneGeometry(scene, threads=1)
+        try:
+            assert frame.Frame(scene, geometry).execution is frame.EXECUTIONS[kernels]
+        finally:
+            geometry.close()

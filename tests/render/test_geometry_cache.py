@@ -136,3 +136,20 @@ def test_large_shapes_are_built_each_time(monkeypatch):
     assert a.objects[0].shape is not b.objects[0].shape
     np.testing.assert_array_equal(a.objects[0].shape.vertices, b.objects[0].shape.vertices)
     assert a.objects[1].shape is b.objects[1].shape  # the 2-face plane is still shared
+
+
+def test_a_frame_does_not_mutate_the_shared_tracer():
+    """A cached tracer serves many frames: what a frame counts and records lives in the frame
+    (its RayLog), so rendering leaves the tracer's attributes as they were, object for object."""
+    scene = _scene()
+    geometry = SceneGeometry(scene, threads=2)
+    try:
+        before = dict(vars(geometry.tracer))
+        batches = []
+        out = render(scene, geometry=geometry, record_rays=batches)
+        assert batches and out.stats["rays"]["primary"] == scene.camera.width * scene.camera.height
+        after = vars(geometry.tracer)
+        assert after.keys() == before.keys()
+        assert all(after[k] is before[k] for k in before)
+    finally:
+        geometry.close()
