@@ -12,7 +12,7 @@ import numba
 import numpy as np
 
 from raylab.numerics import as_dtype, float_dtype, term, term_scalar
-from raylab.shading.registry import SCALAR_JIT, AttenuationModel, Family
+from raylab.shading.registry import SCALAR_JIT, AttenuationModel, Family, Parameter
 
 __all__ = [
     "ATTENUATION",
@@ -190,4 +190,8 @@ ATTENUATION = Family("attenuation", (
     AttenuationModel("inverse-square", attenuation_inverse_square, "`1/d²`", "attenuation, physical",
                      scalar=inverse_square_scalar, coefficients=False),
     AttenuationModel("none", attenuation_none, "1", "no attenuation", scalar=none_scalar, coefficients=False),
+), parameters=(
+    Parameter("constant_attenuation", 0.0, gl="GL_CONSTANT_ATTENUATION"),
+    Parameter("linear_attenuation", 0.0, gl="GL_LINEAR_ATTENUATION"),
+    Parameter("quadratic_attenuation", 0.0, gl="GL_QUADRATIC_ATTENUATION"),
 ))

@@ -24,7 +24,10 @@ from typing import NamedTuple
 import numpy as np
 
 from raylab.numerics import float_dtype, normalize, term
+from raylab.shading.attenuation import ATTENUATION
 from raylab.shading.models import ambient, attenuation, lambert, specular, spot
+from raylab.shading.specular import SPECULAR
+from raylab.shading.spot import SPOT
 
 __all__ = ["GLLight", "GLMaterial", "light_terms", "opengl_lighting"]
 
@@ -39,13 +42,6 @@ def _floats(name: str, value, n: int) -> tuple[float, ...]:
     if not all(math.isfinite(v) for v in values):
         raise ValueError(f"{name} must be finite, got {value!r}")
     return values
-
-
-def _scalar(name: str, value, lo: float, hi: float) -> float:
-    v = float(value)
-    if not (lo <= v <= hi and np.isfinite(v)):
-        raise ValueError(f"{name} must lie in [{lo}, {hi}], got {value!r}")
-    return v
 
 
 @dataclass(frozen=True)
@@ -78,7 +74,9 @@ class GLLight:
     ------
     ValueError
         A parameter GL would reject (``GL_INVALID_VALUE``): wrong length, non-finite,
-        exponent outside [0, 128], cutoff outside [0, 90] ∪ {180}, negative attenuation.
+        exponent outside [0, 128], cutoff outside [0, 90] ∪ {180}, negative attenuation (the
+        rules of the spot and attenuation registries, ``SPOT.parameters``,
+        ``ATTENUATION.parameters``).
 
     References
     ----------
@@ -100,13 +98,10 @@ class GLLight:
     def __post_init__(self):
         for name, n in (("ambient", 4), ("diffuse", 4), ("specular", 4), ("position", 4), ("spot_direction", 3)):
             object.__setattr__(self, name, _floats(name, getattr(self, name), n))
-        object.__setattr__(self, "spot_exponent", _scalar("spot_exponent", self.spot_exponent, 0.0, 128.0))
-        cutoff = float(self.spot_cutoff_deg)
-        if not (cutoff == 180.0 or 0.0 <= cutoff <= 90.0):
-            raise ValueError(f"spot_cutoff_deg must lie in [0, 90] or be 180, got {self.spot_cutoff_deg!r}")
-        object.__setattr__(self, "spot_cutoff_deg", cutoff)
-        for name in ("constant_attenuation", "linear_attenuation", "quadratic_attenuation"):
-            object.__setattr__(self, name, _scalar(name, getattr(self, name), 0.0, np.inf))
+        # the parameter rules of the spot and attenuation models (their registries')
+        for family in (SPOT, ATTENUATION):
+            for name in family.parameters:
+                object.__setattr__(self, name, family.check(name, getattr(self, name)))
 
     @property
     def is_directional(self) -> bool:
@@ -153,7 +148,7 @@ class GLMaterial:
     def __post_init__(self):
         for name in ("ambient", "diffuse", "specular", "emission"):
             object.__setattr__(self, name, _floats(name, getattr(self, name), 4))
-        object.__setattr__(self, "shininess", _scalar("shininess", self.shininess, 0.0, float("inf")))
+        object.__setattr__(self, "shininess", SPECULAR.check("shininess", self.shininess))
 
 
 class _MaterialArrays(NamedTuple):

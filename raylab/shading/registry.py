@@ -42,6 +42,7 @@ from __future__ import annotations
 
 import hashlib
 import inspect
+import math
 import sys
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -58,6 +59,7 @@ __all__ = [
     "AttenuationModel",
     "Family",
     "Model",
+    "Parameter",
     "SpecularModel",
     "SpotModel",
     "fingerprint",
@@ -162,6 +164,37 @@ class SpotModel(Model):
     factor: Callable = None
 
 
+@dataclass(frozen=True)
+class Parameter:
+    """A parameter every model of a family reads, with the values it may take.
+
+    Attributes
+    ----------
+    name : str
+        The ``GLLight`` / ``GLMaterial`` field (and scene key).
+    lo, hi : float
+        The closed range of accepted values (finite values only).
+    also : tuple of float
+        Values accepted outside the range (GL's cutoff 180, "not a spot").
+    gl : str
+        GL's name of the parameter.
+    """
+
+    name: str
+    lo: float
+    hi: float = math.inf
+    also: tuple = ()
+    gl: str = ""
+
+    def accepts(self, value: float) -> bool:
+        """Whether ``value`` is allowed (NaN and ±inf never are)."""
+        return math.isfinite(value) and (self.lo <= value <= self.hi or value in self.also)
+
+    def describe(self) -> str:
+        """The rule in words, for error messages: ``"lie in [0.0, 90.0] or be 180.0"``."""
+        return f"lie in [{self.lo}, {self.hi}]" + "".join(f" or be {v}" for v in self.also)
+
+
 class Family:
     """The models of one kind, in code order (the first is the kernels' specialised default).
 
@@ -170,11 +203,15 @@ class Family:
     kind : str
         ``"specular"``, ``"attenuation"`` or ``"spot"``: the word of the error messages.
     models : sequence of Model
+    parameters : sequence of Parameter
+        The light's or material's parameters the family's models read, and their rules
+        (:class:`~raylab.shading.opengl.GLLight` and ``GLMaterial`` check them).
     """
 
-    def __init__(self, kind: str, models):
+    def __init__(self, kind: str, models, parameters=()):
         self.kind = kind
         self.models = tuple(models)
+        self.parameters = {p.name: p for p in parameters}
         names = [m.name for m in self.models]
         if len(set(names)) != len(names):
             raise ValueError(f"{kind} models registered twice: {names}")
@@ -198,6 +235,13 @@ class Family:
             raise ValueError(
                 f"unknown {self.kind} method {name!r}; expected one of {', '.join(map(repr, self.names))}"
             ) from None
+
+    def check(self, name: str, value) -> float:
+        """``value`` as a float if the parameter ``name`` accepts it, else ValueError naming the rule."""
+        v = float(value)
+        if not self.parameters[name].accepts(v):
+            raise ValueError(f"{name} must {self.parameters[name].describe()}, got {value!r}")
+        return v
 
     def code(self, name: str) -> int:
         """The kernels' integer code of the model named ``name`` (its position)."""

@@ -14,7 +14,7 @@ import numpy as np
 
 from raylab.numerics import as_dtype, cos_deg, dot_limited, float_dtype, maximum_scalar, normalize
 from raylab.numerics import pow_clamped, pow_clamped_scalar
-from raylab.shading.registry import SCALAR_JIT, Family, SpotModel
+from raylab.shading.registry import SCALAR_JIT, Family, Parameter, SpotModel
 
 __all__ = ["SPOT", "cone_factor", "opengl_factor", "spot_cone", "spot_opengl"]
 
@@ -160,4 +160,7 @@ SPOT = Family("spot", (
               scalar=opengl_scalar, factor=opengl_factor),
     SpotModel("cone", spot_cone, "course `cos^c γ` if `γ < δ`", "spot, the course's",
               scalar=cone_scalar, factor=cone_factor),
+), parameters=(
+    Parameter("spot_exponent", 0.0, 128.0, gl="GL_SPOT_EXPONENT"),
+    Parameter("spot_cutoff_deg", 0.0, 90.0, also=(180.0,), gl="GL_SPOT_CUTOFF"),  # 180: not a spot
 ))

@@ -238,3 +238,21 @@ def test_the_cached_kernels_are_keyed_on_the_fingerprint(monkeypatch):
     read = Path.read_bytes
     monkeypatch.setattr(Path, "read_bytes", lambda self: read(self) + (b"#" if self.name == "phong.py" else b""))
     assert registry.fingerprint(SPECULAR, ATTENUATION, SPOT) != kernels.FINGERPRINT
+
+
+@pytest.mark.parametrize("name, good, bad", [
+    ("spot_exponent", (0.0, 128.0), (-1.0, 128.5, np.nan)),
+    ("spot_cutoff_deg", (0.0, 90.0, 180.0), (-1.0, 90.5, 179.0, np.inf)),
+    ("constant_attenuation", (0.0, 1e30), (-1e-9, np.inf)),
+    ("shininess", (0.0, 1000.0), (-3.0, np.inf, np.nan)),
+])
+def test_the_parameter_rules_are_the_registries_and_gl_records_obey_them(name, good, bad):
+    family = next(f for f in FAMILIES.values() if name in f.parameters)
+    record = GLMaterial if name == "shininess" else GLLight
+    for value in good:
+        assert family.parameters[name].accepts(value)
+        assert getattr(record(**{name: value}), name) == value
+    for value in bad:
+        assert not family.parameters[name].accepts(value)
+        with pytest.raises(ValueError, match=f"{name} must {re.escape(family.parameters[name].describe())}"):
+            record(**{name: value})

@@ -12,7 +12,7 @@ from __future__ import annotations
 import importlib
 import pkgutil
 
-from raylab.shading.registry import Family
+from raylab.shading.registry import Family, Parameter
 
 __all__ = ["SPECULAR"]
 
@@ -23,5 +23,6 @@ def _models():
             yield importlib.import_module(f"{__name__}.{info.name}").MODEL
 
 
-#: Every specular model, in code order.
-SPECULAR = Family("specular", _models())
+#: Every specular model, in code order. GL accepts shininess in [0, 128] only; raylab accepts
+#: larger exponents (the course's own example uses 1000).
+SPECULAR = Family("specular", _models(), parameters=(Parameter("shininess", 0.0, gl="GL_SHININESS"),))
