@@ -74,3 +74,18 @@ def test_clear_caches_clears_every_registered_cache():
     runtime.clear_caches()
     assert cleared == [True]
     assert render(scene).stats["geometry"]["source"] == "built"
+
+
+def test_render_never_touches_the_allocator_and_the_cli_opts_in(monkeypatch, tmp_path):
+    """Keeping freed memory is the application's choice: ``render`` never asks for it, ``raylab
+    render`` does (once, before its frame)."""
+    from raylab import cli
+
+    calls = []
+    monkeypatch.setattr(runtime, "keep_freed_memory", lambda: calls.append("kept") or True)
+    scene = load_scene(ROOT / "configs" / "default.toml")
+    render(replace(scene, camera=replace(scene.camera, width=16, height=16)))
+    assert calls == []
+    assert cli.main(["render", str(ROOT / "configs" / "default.toml"), "-o", str(tmp_path / "out.png"),
+                     "--width", "16", "--height", "16"]) == 0
+    assert calls == ["kept"]
