@@ -24,44 +24,38 @@ import pytest
 from raylab.config import scene_from_dict
 from raylab.experiment import TimingRule, apply_override, load_experiment, run_experiment
 from raylab.render import render
+from scene_builders import BLACK, glass, plane, scene_doc
+from scene_builders import camera as camera_table
 
 ROOT = Path(__file__).resolve().parents[2]
 EXPERIMENT = ROOT / "configs" / "experiments" / "transparency.toml"
 MODES = ("blend", "snell", "fresnel")
 
-BLACK = [0.0, 0.0, 0.0]
 
 
 def _scene(objects, *, camera=None, render_opts=None, lights=None, background=(0.1, 0.15, 0.2),
            ambient=(0.2, 0.2, 0.2)):
-    data = {
-        "background": list(background),
-        "camera": {"position": [0.0, 0.4, 5.0], "look_at": [0.0, 0.0, 0.0], "up": [0.0, 1.0, 0.0],
-                   "fov_deg": 35.0, "width": 40, "height": 32, "spp": 1, **(camera or {})},
-        "render": {"threads": 2, **(render_opts or {})},
-        "light_model": {"ambient": list(ambient)},
-        "lights": lights if lights is not None else [
-            {"name": "key", "position": [2.0, 4.0, 3.0, 1.0], "diffuse": [0.8, 0.8, 0.8],
-             "specular": [0.6, 0.6, 0.6]},
-        ],
-        "objects": objects,
-    }
+    key = {"name": "key", "position": [2.0, 4.0, 3.0, 1.0], "diffuse": [0.8, 0.8, 0.8], "specular": [0.6, 0.6, 0.6]}
+    view = {"position": [0.0, 0.4, 5.0], "up": [0.0, 1.0, 0.0], "fov_deg": 35.0, "spp": 1, "width": 40, "height": 32,
+            **(camera or {})}
+    data = scene_doc(objects, lights if lights is not None else [key],
+                     camera=camera_table(**view), render={"threads": 2, **(render_opts or {})},
+                     background=background, ambient=ambient)
     return scene_from_dict(data, source="test_transmission", base_dir=ROOT)
 
 
 def _wall(z=-2.0, name="wall"):
     """An opaque, lit, diffuse wall facing the camera."""
-    return {"name": name, "shape": {"type": "plane", "size": [12.0, 12.0]}, "rotate_deg": [90.0, 0.0, 0.0],
+    return {"name": name, "shape": plane([12.0, 12.0]), "rotate_deg": [90.0, 0.0, 0.0],
             "translate": [0.0, 0.0, z],
             "material": {"ambient": [0.3, 0.2, 0.1], "diffuse": [0.2, 0.6, 0.3], "specular": BLACK},
             "shading": "exact"}
 
 
 def _glass(name, shape, *, t=0.4, ior=1.5, **extra):
-    return {"name": name, "shape": shape,
-            "material": {"ambient": [0.1, 0.1, 0.2], "diffuse": [0.3, 0.3, 0.4], "specular": [0.5, 0.5, 0.5],
-                         "shininess": 40.0, "transparency": t, "ior": ior},
-            "shading": "exact", **extra}
+    return glass(name, shape, t=t, ior=ior, shading="exact", **extra,
+                 material={"ambient": [0.1, 0.1, 0.2], "diffuse": [0.3, 0.3, 0.4], "specular": [0.5, 0.5, 0.5],
+                           "shininess": 40.0})
 
 
 def _image(objects, mode, **kw):
