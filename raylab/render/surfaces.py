@@ -451,7 +451,7 @@ def face_centroids(vertices, faces, index, out):
 
 @numba.njit(inline="always", **JIT)
 def _sphere_slope(px, py, pz, dx, dy, dz):
-    """``Sphere.normal(p) · d``: ``geometry._normalize_rows(p, (0, 1, 0))`` (scaled by the largest
+    """``Sphere.normal(p) · d``: ``raylab.scene.shape.unit_rows(p, (0, 1, 0))`` (scaled by the largest
     component, the zero vector's fallback), then ``vectors.dot``, in their operation order."""
     scale = maximum(maximum(abs(px), abs(py)), abs(pz))
     zero = scale == 0.0

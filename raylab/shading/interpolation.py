@@ -33,8 +33,8 @@ def phong_normals(vertex_normals, tri, u, v, fallback):
 
     Notes
     -----
-    ``raylab._geometry_kernels.phong_normals`` is its compiled twin (the renderer's path);
-    ``tests/test_geometry_kernels.py`` checks they agree.
+    ``raylab.trace.hits.phong_normals`` is its compiled twin (the renderer's path);
+    ``tests/render/test_compiled_twins.py`` checks they agree.
 
     References
     ----------
