@@ -12,6 +12,7 @@ and a run that fails before its first variant is written leaves no new folder.
 
 from __future__ import annotations
 
+import gc
 import json
 import os
 import sys
@@ -362,6 +363,7 @@ def _run_group(experiment, group, run_dir, config_sha, render_fn, threads, bar, 
             measured[v.name] = _measure(experiment, v, image, object_id, ref_image,
                                         object_id if ref_ids is None else ref_ids)
         rule = experiment.timing
+        gc.collect()  # start the group's rounds with no garbage waiting (collection is off during them)
         timed = time_interleaved({n: f.call for n, f in frames.items()}, min_repeats=rule.min_repeats,
                                  max_repeats=rule.max_repeats, budget_seconds=rule.budget_seconds,
                                  target=rule.target, confidence=rule.confidence,

@@ -17,6 +17,7 @@ such interval reaches 95%: the whole range is returned with the coverage it has.
 
 from __future__ import annotations
 
+import functools
 import gc
 import math
 import time
@@ -50,6 +51,19 @@ def _binomial_cdf_half(k: int, n: int) -> float:
     return sum(math.comb(n, i) for i in range(min(k, n) + 1)) / 2.0**n
 
 
+@functools.lru_cache(maxsize=1024)
+def _order_index(n: int, confidence: float) -> tuple[int, float]:
+    """The largest ``k`` whose interval ``[x_(k), x_(n+1-k)]`` covers the median with probability
+    at least ``confidence`` (1 when none does), and that coverage."""
+    k, coverage = 1, 1.0 - 2.0 * _binomial_cdf_half(0, n)
+    while k + 1 <= (n + 1) // 2:
+        wider_k = 1.0 - 2.0 * _binomial_cdf_half(k, n)  # coverage of [x_(k+1), x_(n-k)]
+        if wider_k < confidence:
+            break
+        k, coverage = k + 1, wider_k
+    return k, coverage
+
+
 def median_interval(samples, confidence: float = 0.95) -> MedianInterval:
     """Median of ``samples`` and its distribution-free ``confidence`` interval (module docstring).
 
@@ -67,12 +81,7 @@ def median_interval(samples, confidence: float = 0.95) -> MedianInterval:
     if not 0.0 < confidence < 1.0:
         raise ValueError(f"confidence must lie in (0, 1), got {confidence}")
     median = xs[n // 2] if n % 2 else 0.5 * (xs[n // 2 - 1] + xs[n // 2])
-    k, coverage = 1, 1.0 - 2.0 * _binomial_cdf_half(0, n)
-    while k + 1 <= (n + 1) // 2:
-        wider_k = 1.0 - 2.0 * _binomial_cdf_half(k, n)  # coverage of [x_(k+1), x_(n-k)]
-        if wider_k < confidence:
-            break
-        k, coverage = k + 1, wider_k
+    k, coverage = _order_index(n, float(confidence))
     return MedianInterval(median, xs[k - 1], xs[n - k], coverage, n)
 
 
@@ -133,7 +142,6 @@ def time_interleaved(frames: Mapping[str, Callable[[], Any]], *, min_repeats: in
     spent = dict.fromkeys(frames, 0.0)
     rotation = 0
     gc_was_enabled = gc.isenabled()
-    gc.collect()
     gc.disable()  # as timeit does: a collection landing in one render is noise, not its cost
     try:
         _rounds(frames, out, active, spent, rotation, min_repeats, max_repeats, budget_seconds, target,

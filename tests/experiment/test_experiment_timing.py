@@ -84,7 +84,6 @@ def test_rounds_are_interleaved_and_rotated():
     assert frames.calls == list("abc" "bca" "cab")
 
 
-@pytest.mark.slow
 def test_adaptive_repeats_stop_within_the_budget_and_cover_the_true_median():
     budget, covered, trials = 0.2, 0, 300
     for seed in range(trials):
@@ -105,7 +104,6 @@ def test_wide_noise_runs_out_of_budget_not_forever():
     assert timed.stopped_by == "budget" and not timed.converged
 
 
-@pytest.mark.slow
 def test_two_variants_of_equal_cost_are_marked_same_cost():
     same = 0
     for seed in range(50):
