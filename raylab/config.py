@@ -48,14 +48,19 @@ FRESNEL_CHOICES = ("exact", "schlick")
 PROJECTION_CHOICES = PROJECTIONS  # camera.projection
 
 
-def _model_names(family: str) -> tuple[str, ...]:
-    """The valid names of a model family (``"specular"``, ``"attenuation"``, ``"spot"``): the
-    shading registries' (:mod:`raylab.shading.registry`), read when a scene is checked."""
+def _family(family: str):
+    """A model family's registry (``"specular"``, ``"attenuation"``, ``"spot"``:
+    :mod:`raylab.shading.registry`), imported when a scene is checked, not with the config."""
     from raylab.shading.attenuation import ATTENUATION
     from raylab.shading.specular import SPECULAR
     from raylab.shading.spot import SPOT
 
-    return {"specular": SPECULAR, "attenuation": ATTENUATION, "spot": SPOT}[family].names
+    return {"specular": SPECULAR, "attenuation": ATTENUATION, "spot": SPOT}[family]
+
+
+def _model_names(family: str) -> tuple[str, ...]:
+    """The valid names of a model family: its registry's."""
+    return _family(family).names
 
 
 _CHOICE_FAMILIES = {"SPECULAR_CHOICES": "specular", "ATTENUATION_CHOICES": "attenuation", "SPOT_CHOICES": "spot"}
@@ -196,6 +201,15 @@ class _Table:
         if value is default and default is not _MISSING and not self.has(name):
             return value
         return _check_number(self, name, value, lo, hi, lo_open, hi_open, integer)
+
+    def parameter(self, name, family: str, default=_MISSING) -> float:
+        """A model parameter, checked by the rule its model family states (the registry's
+        :class:`~raylab.shading.registry.Parameter`): the bound is written once, there."""
+        value = self.number(name, default)
+        rule = _family(family).parameters[name]
+        if not rule.accepts(float(value)):
+            raise self.error(name, value, f"must {rule.describe()}")
+        return float(value)
 
     def boolean(self, name, default=_MISSING) -> bool:
         value = self.raw(name, default)
@@ -412,20 +426,18 @@ def _light(t: _Table, index: int, object_names: set[str]) -> Light:
     position = t.vector("position", d.position, sizes=(3, 4))
     if len(position) == 3:
         position = position + (1.0,)
-    cutoff = t.number("spot_cutoff_deg", d.spot_cutoff_deg)
-    if not (0.0 <= cutoff <= 90.0 or cutoff == 180.0):
-        raise t.error("spot_cutoff_deg", cutoff, "must lie in [0, 90] or be 180 (not a spot), as in OpenGL")
+    cutoff = t.parameter("spot_cutoff_deg", "spot", d.spot_cutoff_deg)
     gl = GLLight(
         ambient=t.color("ambient", d.ambient),
         diffuse=t.color("diffuse", d.diffuse),
         specular=t.color("specular", d.specular),
         position=position,
         spot_direction=t.vector("spot_direction", d.spot_direction, nonzero=True),
-        spot_exponent=t.number("spot_exponent", d.spot_exponent, lo=0.0, hi=128.0),
+        spot_exponent=t.parameter("spot_exponent", "spot", d.spot_exponent),
         spot_cutoff_deg=cutoff,
-        constant_attenuation=t.number("constant_attenuation", d.constant_attenuation, lo=0.0),
-        linear_attenuation=t.number("linear_attenuation", d.linear_attenuation, lo=0.0),
-        quadratic_attenuation=t.number("quadratic_attenuation", d.quadratic_attenuation, lo=0.0),
+        constant_attenuation=t.parameter("constant_attenuation", "attenuation", d.constant_attenuation),
+        linear_attenuation=t.parameter("linear_attenuation", "attenuation", d.linear_attenuation),
+        quadratic_attenuation=t.parameter("quadratic_attenuation", "attenuation", d.quadratic_attenuation),
     )
     if gl.constant_attenuation == gl.linear_attenuation == gl.quadratic_attenuation == 0.0:
         raise t.error("constant_attenuation", 0.0, "the three attenuation coefficients cannot all be 0")
@@ -479,7 +491,7 @@ def _material(t_parent: _Table, name: str, fallback=None):
         if t.has(colour):
             changes[colour] = t.color(colour)[:3]
     if t.has("shininess"):
-        changes["shininess"] = t.number("shininess", lo=0.0)
+        changes["shininess"] = t.parameter("shininess", "specular")
     if t.has("transparency"):
         changes["transparency"] = t.number("transparency", lo=0.0, hi=1.0)
     if t.has("ior"):

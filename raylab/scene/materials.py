@@ -22,6 +22,7 @@ from importlib import resources
 import numpy as np
 
 from raylab.shading.opengl import GLMaterial
+from raylab.shading.specular import SPECULAR
 
 __all__ = ["PRESETS", "Material", "get_preset", "material_from_mtl", "preset_names"]
 
@@ -86,10 +87,8 @@ class Material:
     def __post_init__(self):
         for field in ("emission", "ambient", "diffuse", "specular"):
             object.__setattr__(self, field, _rgb(field, getattr(self, field)))
-        shininess = float(self.shininess)
-        if not (0.0 <= shininess < float("inf")):
-            raise ValueError(f"material shininess must be a finite number >= 0, got {self.shininess!r}")
-        object.__setattr__(self, "shininess", shininess)
+        # the bound is the specular family's (one statement, shared with the config and GLMaterial)
+        object.__setattr__(self, "shininess", SPECULAR.check("shininess", self.shininess))
         t = float(self.transparency)
         if not 0.0 <= t <= 1.0:
             raise ValueError(f"material transparency must lie in [0, 1] (1 = opaque), got {self.transparency!r}")

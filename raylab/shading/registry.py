@@ -191,8 +191,10 @@ class Parameter:
         return math.isfinite(value) and (self.lo <= value <= self.hi or value in self.also)
 
     def describe(self) -> str:
-        """The rule in words, for error messages: ``"lie in [0.0, 90.0] or be 180.0"``."""
-        return f"lie in [{self.lo}, {self.hi}]" + "".join(f" or be {v}" for v in self.also)
+        """The rule in words, for error messages: ``"lie in [0.0, 90.0] or be 180.0"``, or
+        ``"be >= 0.0"`` for a parameter bounded below only."""
+        rule = f"be >= {self.lo}" if self.hi == math.inf else f"lie in [{self.lo}, {self.hi}]"
+        return rule + "".join(f" or be {v}" for v in self.also)
 
 
 class Family:
