@@ -385,6 +385,38 @@ def _recast(fn1, scene, scratch, one_addr, i, of, ostep, df, tfar, has_tfar, nul
         ngf[3 * i + 2] = zero if miss else fw[_ONE + 14]
 
 
+@njit(inline="always", nogil=True, cache=True)
+def _tile(p, tiles_x, width, height, n):  # pragma: no cover - numba
+    """Packet ``p``'s place: ``(x0, y0, first ray, row stride, whole)``. With ``width > 0`` a
+    4x4 tile of a ``width x height`` image (row-major rays); else 16 consecutive rays as 4 rows
+    of 4. ``whole``: all 16 lanes exist (an edge tile or the last packet may be partial)."""
+    if width > 0:
+        ty = p // tiles_x
+        tx = p - ty * tiles_x
+        x0 = tx * 4
+        y0 = ty * 4
+        return x0, y0, y0 * width + x0, width, x0 + 4 <= width and y0 + 4 <= height
+    return 0, 0, p * 16, 4, p * 16 + 16 <= n
+
+
+@njit(inline="always", nogil=True, cache=True)
+def _pack_full(fw, iw, first, stride, of, ostep, df, tfar, has_tfar, null_origin, sanitise,
+               reset_ids):  # pragma: no cover - numba
+    """The 16 rays of a whole packet into its SoA lanes (``_lane_ray`` each); with ``reset_ids``
+    (intersection queries) the hit's primID and geomID lanes are reset to invalid, because
+    Embree writes them only where it finds a hit."""
+    for r in range(4):
+        row = first + r * stride
+        for c in range(4):
+            q = 16 + 4 * r + c
+            j = row + c
+            fw[q], fw[q + 16], fw[q + 32], fw[q + 64], fw[q + 80], fw[q + 96], fw[q + 128] = _lane_ray(
+                of, ostep, df, tfar, has_tfar, null_origin, sanitise, j)
+            if reset_ids:
+                iw[q + 17 * 16] = -1  # primID = RTC_INVALID_GEOMETRY_ID
+                iw[q + 18 * 16] = -1  # geomID
+
+
 @njit(nogil=True, cache=True)
 def _intersect_kernel(
     fn, fn1, scene, query_flags, scratch, p_begin, p_end, width,
@@ -425,34 +457,13 @@ def _intersect_kernel(
     recast = 0
     restore = False  # the valid mask holds a partial packet's lanes
     for p in range(p_begin, p_end):
-        if width > 0:
-            ty = p // tiles_x
-            tx = p - ty * tiles_x
-            x0 = tx * 4
-            y0 = ty * 4
-            first = y0 * width + x0
-            stride = width
-            full = x0 + 4 <= width and y0 + 4 <= height
-        else:
-            x0 = 0
-            y0 = 0
-            first = p * 16
-            stride = 4
-            full = first + 16 <= n
+        x0, y0, first, stride, full = _tile(p, tiles_x, width, height, n)
         if full:
             if restore:
                 for lane in range(16):
                     iw[lane] = -1
                 restore = False
-            for r in range(4):
-                row = first + r * stride
-                for c in range(4):
-                    q = 16 + 4 * r + c
-                    j = row + c
-                    fw[q], fw[q + 16], fw[q + 32], fw[q + 64], fw[q + 80], fw[q + 96], fw[q + 128] = _lane_ray(
-                        of, ostep, df, tfar, has_tfar, null_origin, sanitise, j)
-                    iw[q + 17 * 16] = -1  # primID = RTC_INVALID_GEOMETRY_ID
-                    iw[q + 18 * 16] = -1  # geomID: Embree writes hits only
+            _pack_full(fw, iw, first, stride, of, ostep, df, tfar, has_tfar, null_origin, sanitise, True)
         else:
             _edge_lanes(idx, iw, first, stride, x0, y0, n, width, height)
             restore = True
@@ -529,32 +540,13 @@ def _occluded_kernel(
     inf = np.float32(np.inf)
     restore = False
     for p in range(p_begin, p_end):
-        if width > 0:
-            ty = p // tiles_x
-            tx = p - ty * tiles_x
-            x0 = tx * 4
-            y0 = ty * 4
-            first = y0 * width + x0
-            stride = width
-            full = x0 + 4 <= width and y0 + 4 <= height
-        else:
-            x0 = 0
-            y0 = 0
-            first = p * 16
-            stride = 4
-            full = first + 16 <= n
+        x0, y0, first, stride, full = _tile(p, tiles_x, width, height, n)
         if full:
             if restore:
                 for lane in range(16):
                     iw[lane] = -1
                 restore = False
-            for r in range(4):
-                row = first + r * stride
-                for c in range(4):
-                    q = 16 + 4 * r + c
-                    j = row + c
-                    fw[q], fw[q + 16], fw[q + 32], fw[q + 64], fw[q + 80], fw[q + 96], fw[q + 128] = _lane_ray(
-                        of, ostep, df, tfar, has_tfar, null_origin, sanitise, j)
+            _pack_full(fw, iw, first, stride, of, ostep, df, tfar, has_tfar, null_origin, sanitise, False)
         else:
             _edge_lanes(idx, iw, first, stride, x0, y0, n, width, height)
             restore = True
