@@ -1,7 +1,8 @@
 """Where the browser tests find Chromium and put screenshots (shared by conftest.py and the tests).
 
 No Chromium on the machine: the tests are skipped, with the reason, except under ``CI=true``,
-where it is a failure (``.ci/run`` installs ``chromium``). ``$RAYLAB_CHROMIUM`` names the
+where it is a failure (``.ci/run`` installs ``chromium``) unless ``.ci/run`` tried and could not
+install it (``$RAYLAB_NO_CHROMIUM`` holds why): then they skip with that reason. ``$RAYLAB_CHROMIUM`` names the
 executable explicitly. Screenshots of the checked pages go to ``$RAYLAB_BROWSER_SCREENSHOTS``
 when set, else to a ``screenshots`` folder beside the pages (named in failure messages).
 """
@@ -26,6 +27,9 @@ def chromium_or_skip() -> str:
     if executable is None:
         explicit = os.environ.get("RAYLAB_CHROMIUM")
         looked = f"$RAYLAB_CHROMIUM={explicit!r}" if explicit else ", ".join(CANDIDATES) + " on PATH"
+        cannot = os.environ.get("RAYLAB_NO_CHROMIUM")
+        if cannot:
+            pytest.skip(f"no Chromium could be installed ({cannot}); looked for {looked}")
         if under_ci():
             pytest.fail(f"CI is set but no Chromium is installed (looked for {looked}): .ci/run must "
                         "install it (apt-get install -y chromium)", pytrace=False)
