@@ -20,6 +20,7 @@ import numpy as np
 
 __all__ = [
     "atomic_path",
+    "json_float",
     "json_safe",
     "encode_srgb8",
     "write_bytes",
@@ -154,3 +155,12 @@ def json_safe(obj):
     if isinstance(obj, Path):
         return str(obj)
     return obj
+
+
+def json_float(value) -> float:
+    """A number read back from JSON written by :func:`json_safe`: the strings ``"inf"``,
+    ``"-inf"``, ``"nan"`` become those floats; anything that is not a number becomes NaN."""
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        return math.nan

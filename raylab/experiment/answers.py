@@ -13,14 +13,9 @@ import math
 from collections.abc import Callable
 from typing import Any
 
+from raylab.output import json_float
+
 __all__ = ["ANSWERS", "state_answer"]
-
-
-def _num(value: Any) -> float:
-    try:
-        return float(value)
-    except (TypeError, ValueError):
-        return math.nan
 
 
 def _g(x: float) -> str:
@@ -55,11 +50,11 @@ def _levels(table, axis) -> list[str]:
 
 
 def _numeric_levels(table, axis) -> list[str]:
-    return sorted(_levels(table, axis), key=_num)
+    return sorted(_levels(table, axis), key=json_float)
 
 
 def _err(table, row) -> float:
-    return _num(row[table["error_metric"]]) if row is not None and table.get("error_metric") else math.nan
+    return json_float(row[table["error_metric"]]) if row is not None and table.get("error_metric") else math.nan
 
 
 def _cost_text(row, ref, ref_label: str) -> str:
@@ -69,7 +64,7 @@ def _cost_text(row, ref, ref_label: str) -> str:
         return f"cannot be compared with {ref_label} (missing from the table)"
     if ref["variant"] in row.get("same_cost_as", []):
         return f"costs the same as {ref_label} within noise"
-    return f"takes {_num(row['seconds_median']) / _num(ref['seconds_median']):.2g}x the time of {ref_label}"
+    return f"takes {json_float(row['seconds_median']) / json_float(ref['seconds_median']):.2g}x the time of {ref_label}"
 
 
 def generic(table: dict[str, Any]) -> str:
@@ -83,13 +78,13 @@ def generic(table: dict[str, Any]) -> str:
         others = [rows[n] for n in group["variants"] if n != group["reference"]]
         if not others:
             continue
-        best = min(others, key=lambda r: _num(r[err]))
+        best = min(others, key=lambda r: json_float(r[err]))
         front = [rows[n] for n in group["front"] if n != group["reference"]]
-        fastest = min(front, key=lambda r: _num(r["seconds_median"])) if front else None
-        text = (f"against {group['reference']}, {best['variant']} comes closest ({err} {_g(_num(best[err]))}, "
-                f"{_ms(_num(best['seconds_median']))})")
+        fastest = min(front, key=lambda r: json_float(r["seconds_median"])) if front else None
+        text = (f"against {group['reference']}, {best['variant']} comes closest ({err} {_g(json_float(best[err]))}, "
+                f"{_ms(json_float(best['seconds_median']))})")
         if fastest is not None and fastest is not best:
-            text += f" and {fastest['variant']} is the fastest on the front ({err} {_g(_num(fastest[err]))})"
+            text += f" and {fastest['variant']} is the fastest on the front ({err} {_g(json_float(fastest[err]))})"
         parts.append(text)
     if not parts:
         return "Only references were rendered: nothing to compare."
@@ -99,7 +94,7 @@ def generic(table: dict[str, Any]) -> str:
 def shading(table: dict[str, Any]) -> str:
     """Error of flat, Gouraud and Phong shading against exact normals at the finest and a coarse mesh."""
     err = table["error_metric"]
-    subs = [s for s in _numeric_levels(table, "subdivisions")]
+    subs = _numeric_levels(table, "subdivisions")
     if not subs:
         return generic(table)
     fine, coarse = subs[-1], subs[min(2, len(subs) - 1)]
@@ -123,7 +118,7 @@ def specular(table: dict[str, Any]) -> str:
         if f is not None:
             fitted.append(_err(table, f))
             value = next((v for k, v in f["params"].items() if k.endswith("shininess")), None)
-            ratios.append(_num(value) / _num(n))
+            ratios.append(json_float(value) / json_float(n))
     if not same:
         return generic(table)
     levels = _numeric_levels(table, "shininess")
@@ -139,12 +134,12 @@ def spot(table: dict[str, Any]) -> str:
     """How far OpenGL's spot is from the course's cone, per cutoff; the half-intensity angles."""
     parts = []
     for cutoff in _numeric_levels(table, "spot_cutoff_deg"):
-        diffs = [_num(r.get("max_abs")) for r in table["rows"]
+        diffs = [json_float(r.get("max_abs")) for r in table["rows"]
                  if r["levels"].get("spot_cutoff_deg") == cutoff and not r["is_reference"]]
         if diffs:
             parts.append(f"cutoff {cutoff} deg: {'none (identical images)' if max(diffs) == 0 else _g(max(diffs))}")
     exps = _numeric_levels(table, "spot_exponent")
-    half = ", ".join(f"{math.degrees(math.acos(0.5 ** (1.0 / _num(c)))):.3g} deg (c = {c})" for c in exps if _num(c) > 0)
+    half = ", ".join(f"{math.degrees(math.acos(0.5 ** (1.0 / json_float(c)))):.3g} deg (c = {c})" for c in exps if json_float(c) > 0)
     return (f"Largest per-pixel difference between OpenGL's spot and the course's cone, over exponents "
             f"{', '.join(exps)}: {'; '.join(parts) or 'n/a'}. The spot's half-intensity angle acos(2^(-1/c)) is "
             f"{half}.")
@@ -196,7 +191,7 @@ def sweeps(table: dict[str, Any]) -> str:
             if end is None:
                 continue
             label = ",".join(f"{v}" for v in others.values()) or row["variant"]
-            parts.append(f"{label}'s {metric} {_change(_num(row[metric]), _num(end[metric]))} as "
+            parts.append(f"{label}'s {metric} {_change(json_float(row[metric]), json_float(end[metric]))} as "
                          f"{entry.get('x_label') or axis} goes from {lo[1]:g} to {hi[1]:g}")
     if not parts:
         return generic(table)
@@ -207,11 +202,11 @@ def sampling(table: dict[str, Any]) -> str:
     """The error at the fewest and most samples per pixel, its log-log slope, and the cost."""
     err = table["error_metric"]
     ref = next(r for r in table["rows"] if r["is_reference"])
-    spp = [s for s in _numeric_levels(table, "spp")]
+    spp = _numeric_levels(table, "spp")
     if len(spp) < 2:
         return generic(table)
     rows = [_find(table, spp=s) for s in spp]
-    xs = [math.log(_num(s)) for s in spp]
+    xs = [math.log(json_float(s)) for s in spp]
     ys = [math.log(_err(table, r)) if _err(table, r) > 0 else math.nan for r in rows]
     ok = [(x, y) for x, y in zip(xs, ys) if math.isfinite(y)]
     slope = math.nan
@@ -219,7 +214,7 @@ def sampling(table: dict[str, Any]) -> str:
         mx = sum(x for x, _ in ok) / len(ok)
         my = sum(y for _, y in ok) / len(ok)
         slope = sum((x - mx) * (y - my) for x, y in ok) / sum((x - mx) ** 2 for x, _ in ok)
-    cost = _num(rows[-1]["seconds_median"]) / _num(rows[0]["seconds_median"])
+    cost = json_float(rows[-1]["seconds_median"]) / json_float(rows[0]["seconds_median"])
     change = _change(_err(table, rows[0]), _err(table, rows[-1])).replace(" to ", f" at {spp[0]} spp to ", 1)
     return (f"Against {ref['variant']}, {err} {change} at {spp[-1]} spp, a log-log slope of {_g(slope)}; "
             f"{spp[-1]} spp takes "
@@ -234,7 +229,7 @@ def precision(table: dict[str, Any]) -> str:
         f64 = _find(table, position=position, precision="float64")
         if f32 is None or f64 is None:
             continue
-        parts.append(f"{position}, max |difference| {_g(_num(f32.get('max_abs')))}, and float32 "
+        parts.append(f"{position}, max |difference| {_g(json_float(f32.get('max_abs')))}, and float32 "
                      f"{_cost_text(f32, f64, 'float64')}")
     return ("float32 shading against float64: " + "; ".join(parts) + ".") if parts else generic(table)
 

@@ -16,6 +16,7 @@ import gc
 import json
 import os
 import sys
+import time
 from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import Any
@@ -70,8 +71,6 @@ class _Frames:
     """One variant's frame function: its scene, and its Embree scene built once for the timing."""
 
     def __init__(self, scene, render_fn, threads):
-        import time
-
         self.geometry, self.build_seconds = None, 0.0
         if render_fn is None:
             from raylab.render import SceneGeometry, render
@@ -127,8 +126,6 @@ def _metric_mask(experiment, variant, object_id, reference_object_id) -> np.ndar
 
 def _first_renders(experiment, variant, frames):
     """The warm-up renders: (last result, first call's seconds). Checks the image's shape."""
-    import time
-
     t0 = time.perf_counter()
     result = frames.call()
     first = frames.build_seconds + time.perf_counter() - t0  # the BVH build is a one-time cost too
@@ -222,7 +219,6 @@ def _write_variant(run_dir, experiment, variant, config_sha, *, image, object_id
 
 def _timing_record(rule, first_call, timed) -> dict[str, Any]:
     iv = timed.interval
-    stages = [r for r in timed.results]
     return {
         **rule.as_dict(),
         "first_call_seconds": first_call,
@@ -233,7 +229,7 @@ def _timing_record(rule, first_call, timed) -> dict[str, Any]:
         "ci_coverage": iv.coverage,
         "converged": timed.converged,
         "stopped_by": timed.stopped_by,
-        "stage_seconds": stage_breakdown(timed.seconds, stages, iv.median),
+        "stage_seconds": stage_breakdown(timed.seconds, timed.results, iv.median),
         "render_calls": rule.warmup + len(timed.seconds),
     }
 

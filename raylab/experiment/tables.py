@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from raylab import metrics as _metrics
+from raylab.output import json_float
 from raylab.experiment.answers import state_answer
 from raylab.experiment.fronts import noise_aware_front
 from raylab.experiment.spec import MASKED_SUFFIX, Experiment, canonical_json
@@ -76,13 +77,6 @@ def _row(experiment: Experiment, variant, stats: dict[str, Any]) -> dict[str, An
     return row
 
 
-def _number(value: Any) -> float:
-    try:
-        return float(value)
-    except (TypeError, ValueError):
-        return math.nan
-
-
 def build_table(experiment: Experiment, run_dir: Path) -> dict[str, Any]:
     """``table.json``'s contents, from the run folder's ``.stats.json`` files."""
     shown = sorted(experiment.variants, key=lambda v: (v.name != experiment.reference, v.order))
@@ -99,7 +93,7 @@ def build_table(experiment: Experiment, run_dir: Path) -> dict[str, Any]:
         for i, row in enumerate(members):
             row["same_cost_as"] = [members[j]["variant"] for j in range(len(members))
                                    if j != i and same_cost(intervals[i], intervals[j])]
-        errors = [_number(r[err]) if err else math.nan for r in members]
+        errors = [json_float(r[err]) if err else math.nan for r in members]
         front = noise_aware_front(intervals, errors)
         for row, on in zip(members, front):
             row["on_front"] = bool(on and err is not None)

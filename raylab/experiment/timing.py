@@ -144,41 +144,34 @@ def time_interleaved(frames: Mapping[str, Callable[[], Any]], *, min_repeats: in
     gc_was_enabled = gc.isenabled()
     gc.disable()  # as timeit does: a collection landing in one render is noise, not its cost
     try:
-        _rounds(frames, out, active, spent, rotation, min_repeats, max_repeats, budget_seconds, target,
-                confidence, clock, keep)
+        while active:
+            order = active[rotation % len(active):] + active[: rotation % len(active)]
+            rotation += 1
+            for name in order:
+                t0 = clock()
+                result = frames[name]()
+                dt = clock() - t0
+                out[name].seconds.append(dt)
+                out[name].results.append(keep(result))
+                spent[name] += dt
+            still = []
+            for name in active:
+                timed = out[name]
+                n = len(timed.seconds)
+                if n < min_repeats:
+                    still.append(name)
+                    continue
+                timed.interval = median_interval(timed.seconds, confidence)
+                if timed.interval.within(target, confidence):
+                    timed.converged, timed.stopped_by = True, "converged"
+                elif n >= max_repeats:
+                    timed.stopped_by = "max_repeats"
+                elif spent[name] >= budget_seconds:
+                    timed.stopped_by = "budget"
+                else:
+                    still.append(name)
+            active = still
     finally:
         if gc_was_enabled:
             gc.enable()
     return out
-
-
-def _rounds(frames, out, active, spent, rotation, min_repeats, max_repeats, budget_seconds, target, confidence,
-            clock, keep):
-    """The rounds of :func:`time_interleaved`, until no variant is left active."""
-    while active:
-        order = active[rotation % len(active):] + active[: rotation % len(active)]
-        rotation += 1
-        for name in order:
-            t0 = clock()
-            result = frames[name]()
-            dt = clock() - t0
-            out[name].seconds.append(dt)
-            out[name].results.append(keep(result))
-            spent[name] += dt
-        still = []
-        for name in active:
-            timed = out[name]
-            n = len(timed.seconds)
-            if n < min_repeats:
-                still.append(name)
-                continue
-            timed.interval = median_interval(timed.seconds, confidence)
-            if timed.interval.within(target, confidence):
-                timed.converged, timed.stopped_by = True, "converged"
-            elif n >= max_repeats:
-                timed.stopped_by = "max_repeats"
-            elif spent[name] >= budget_seconds:
-                timed.stopped_by = "budget"
-            else:
-                still.append(name)
-        active = still

@@ -14,7 +14,8 @@ from typing import Any
 import numpy as np
 
 from raylab.report import figures as F
-from raylab.report.run import Run, to_float
+from raylab.output import json_float
+from raylab.report.run import Run
 
 __all__ = ["ANALYSES", "Analysis", "run_analysis"]
 
@@ -59,7 +60,7 @@ def _positions(run: Run, axis: str, x_values: dict | None) -> tuple[dict[str, fl
         if unknown:
             raise ValueError(f"x_values names levels {unknown} that axis {axis!r} does not have: {levels}")
         return {str(k): float(v) for k, v in x_values.items()}, False
-    numbers = [to_float(lv) for lv in levels]
+    numbers = [json_float(lv) for lv in levels]
     if all(math.isfinite(n) for n in numbers):
         return dict(zip(levels, numbers)), False
     return {lv: float(i) for i, lv in enumerate(levels)}, True
@@ -90,14 +91,14 @@ def sweep_analysis(run: Run, entry: dict[str, Any]) -> Analysis:
         s = series.setdefault(key, {"level": [], "x": [], "metric": [], "seconds": [], "low": [], "high": [],
                                     "ratio": [], "ratio_low": [], "ratio_high": [], "variant": []})
         ref = run.by_name.get(str(r["reference"]), {})
-        ref_t = to_float(ref.get(time_col))
-        t = to_float(r.get(time_col))
-        lo = to_float(r["seconds_ci_low"]) if not stage else math.nan
-        hi = to_float(r["seconds_ci_high"]) if not stage else math.nan
+        ref_t = json_float(ref.get(time_col))
+        t = json_float(r.get(time_col))
+        lo = json_float(r["seconds_ci_low"]) if not stage else math.nan
+        hi = json_float(r["seconds_ci_high"]) if not stage else math.nan
         s["variant"].append(r["variant"])
         s["level"].append(str(level))
         s["x"].append(positions[str(level)])
-        s["metric"].append(to_float(r[metric]))
+        s["metric"].append(json_float(r[metric]))
         s["seconds"].append(t)
         s["low"].append(lo)
         s["high"].append(hi)

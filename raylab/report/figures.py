@@ -17,12 +17,10 @@ frozen layout; :func:`save` writes ``<name>.png`` and ``<name>.svg``.
 
 from __future__ import annotations
 
-import contextlib
 import io
 import math
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 

@@ -17,7 +17,8 @@ from typing import Any
 
 from raylab.report import figures as F
 from raylab.report.html import Cell, document, esc, name_html, table_html
-from raylab.report.run import Run, RunFormatError, fmt, fmt_ms, metric_label, to_float
+from raylab.output import json_float
+from raylab.report.run import Run, RunFormatError, fmt, fmt_ms, metric_label
 
 __all__ = ["Built", "build_figures", "write_report"]
 
@@ -63,8 +64,8 @@ def _front(run: Run) -> Built:
         for name in group["variants"]:
             r = run.by_name[str(name)]
             points.append(F.FrontPoint(str(name), "reference" if r["is_reference"] else run.short_label(r),
-                                       to_float(r["seconds_median"]), to_float(r["seconds_ci_low"]),
-                                       to_float(r["seconds_ci_high"]), to_float(r[metric]),
+                                       json_float(r["seconds_median"]), json_float(r["seconds_ci_low"]),
+                                       json_float(r["seconds_ci_high"]), json_float(r[metric]),
                                        bool(r["is_reference"]), bool(r["on_front"])))
         groups.append((run.group_title(str(group["reference"])), points))
     label = metric_label(run.table, metric)
@@ -85,11 +86,11 @@ def _front(run: Run) -> Built:
 def _stages(run: Run) -> Built:
     stages = run.stage_names()
     names = [str(r["variant"]) for r in run.rows]
-    values = [[max(to_float(r.get(f"seconds.{s}", 0.0)), 0.0) if math.isfinite(to_float(r.get(f"seconds.{s}", 0.0)))
+    values = [[max(json_float(r.get(f"seconds.{s}", 0.0)), 0.0) if math.isfinite(json_float(r.get(f"seconds.{s}", 0.0)))
                else 0.0 for s in stages] for r in run.rows]
-    fig = F.stages_figure(names, stages, values, [to_float(r["seconds_median"]) for r in run.rows],
-                          [to_float(r["seconds_ci_low"]) for r in run.rows],
-                          [to_float(r["seconds_ci_high"]) for r in run.rows])
+    fig = F.stages_figure(names, stages, values, [json_float(r["seconds_median"]) for r in run.rows],
+                          [json_float(r["seconds_ci_low"]) for r in run.rows],
+                          [json_float(r["seconds_ci_high"]) for r in run.rows])
     caption = ("Median wall-clock time of each render stage, stacked per variant (ms); 'other' is the part of the "
                "frame that no stage timed, so the stages add up to the frame. Black tick and whisker: the median "
                "frame time and its 95% confidence interval.")
@@ -160,7 +161,7 @@ def _card(run: Run, row: dict[str, Any]) -> str:
     if row["is_reference"]:
         bits.append("reference")
     if metric:
-        bits.append(f"{metric} = {fmt(to_float(row[metric]))}")
+        bits.append(f"{metric} = {fmt(json_float(row[metric]))}")
     bits.append(f"{fmt_ms(row['seconds_median'])} ms ({fmt_ms(row['seconds_ci_low'])}–"
                 f"{fmt_ms(row['seconds_ci_high'])})")
     if row["on_front"] and not row["is_reference"]:
@@ -206,7 +207,7 @@ def _stability_section(run: Run) -> str:
                Cell("plan: terms and lights evaluated or skipped", "text")]
     body, bad = [], []
     for r in run.rows:
-        nonfinite = int(to_float(r["nonfinite_pixels"])) if math.isfinite(to_float(r["nonfinite_pixels"])) else -1
+        nonfinite = int(json_float(r["nonfinite_pixels"])) if math.isfinite(json_float(r["nonfinite_pixels"])) else -1
         if nonfinite != 0:
             bad.append(str(r["variant"]))
         body.append([Cell(name_html(r["variant"]), "name", raw=True), *[fmt(r.get(k, "")) for k in rays],
@@ -279,11 +280,11 @@ def _notes(run: Run) -> list[str]:
                      "pixels counts them); the other metric columns are over the whole frame.")
     timing = table["timing"] or {}
     if isinstance(timing, dict) and timing:
-        conf = to_float(timing.get("confidence", 0.95))
+        conf = json_float(timing.get("confidence", 0.95))
         notes.append(
             f"Times: {timing.get('method', '?')} timing, after {timing.get('warmup', '?')} warm-up render(s), "
             f"at least {timing.get('min_repeats', '?')} timed renders, more until the {conf:.0%} confidence "
-            f"interval of the median is within ±{to_float(timing.get('target_relative_halfwidth', math.nan)):.0%} "
+            f"interval of the median is within ±{json_float(timing.get('target_relative_halfwidth', math.nan)):.0%} "
             f"of it or {fmt(timing.get('budget_seconds', '?'))} s per variant are spent. 'First call' is the "
             "warm-up render, with one-time costs (kernel load, BVH build). '≈ same cost as': variants of the "
             "same group whose intervals overlap.")
@@ -370,7 +371,7 @@ def write_report(run_dir: str | os.PathLike) -> Path:
         for b in built.values():
             b.fig.clear()
     answer = str(run.table["answer"] or "")
-    bad = [str(r["variant"]) for r in run.rows if to_float(r["nonfinite_pixels"]) != 0]
+    bad = [str(r["variant"]) for r in run.rows if json_float(r["nonfinite_pixels"]) != 0]
     head = (_links(run, files) + f"<h1>{esc(run.name)}</h1>"
             f'<p class="question">{esc(run.table["question"])}</p>'
             f'<div class="answer" id="answer"><span class="label">Answer</span>{esc(answer)}</div>'

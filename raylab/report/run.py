@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from raylab.errors import UserError
+from raylab.output import json_float
 
 __all__ = [
     "ROW_KEYS",
@@ -26,7 +27,6 @@ __all__ = [
     "level_text",
     "metric_label",
     "read_json",
-    "to_float",
 ]
 
 #: Top-level keys of ``table.json`` the report needs (docs/results.md).
@@ -50,14 +50,6 @@ def read_json(path: Path) -> Any:
     return json.loads(Path(path).read_text(encoding="utf-8"))
 
 
-def to_float(value: Any) -> float:
-    """Table value -> float; non-finite values are stored as the strings 'inf', '-inf', 'nan'."""
-    try:
-        return float(value)
-    except (TypeError, ValueError):
-        return math.nan
-
-
 def fmt(value: Any) -> str:
     """A table cell: 4 significant digits for floats, ``yes``/``no`` for booleans."""
     if isinstance(value, bool):
@@ -75,7 +67,7 @@ def fmt(value: Any) -> str:
 
 def fmt_ms(seconds: Any) -> str:
     """Seconds -> milliseconds with 3 significant digits (``12.3``, ``0.456``, ``1234``)."""
-    ms = to_float(seconds) * 1e3
+    ms = json_float(seconds) * 1e3
     if not math.isfinite(ms):
         return "?"
     return f"{ms:.0f}" if abs(ms) >= 1000 else f"{ms:.3g}"
@@ -118,7 +110,7 @@ def level_text(axis: str, level: Any) -> str:
     """One grid level as a short label: a word stands alone (``flat``), a number keeps its axis
     (``subdivisions=3``), since a bare number does not say what it counts."""
     text = str(level)
-    return f"{axis}={text}" if math.isfinite(to_float(text)) else text
+    return f"{axis}={text}" if math.isfinite(json_float(text)) else text
 
 
 @dataclass
