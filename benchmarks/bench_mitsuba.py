@@ -1,6 +1,7 @@
 """raylab against Mitsuba 3 (issue 20): scene (a), the same meshes and camera, side by side.
 
-Run: ``python benchmarks/bench_mitsuba.py [--sizes 512,1024] [--repeats N] [--fresh N]`` —
+Run: ``python benchmarks/bench_mitsuba.py [--sizes 512,1024] [--repeats N] [--fresh N [--compare TREE]
+[--bytecode] [--fresh-only]]`` —
 prints a table, writes ``results/bench_mitsuba.json``. Needs the optional extra
 ``pip install -e ".[bench]"`` (``mitsuba``; Dr.Jit's LLVM backend wants LLVM 19, Debian's
 ``libllvm19``: LLVM 15 and 16 abort on the first render here); without Mitsuba it prints one
@@ -22,7 +23,12 @@ raylab's frame and each Mitsuba integrator's frame are rendered in turn ("warm",
 the rounds; the ratio is raylab / Mitsuba). A hit-mask check counts the pixels where one
 renderer sees geometry and the other the background (Mitsuba's ``depth`` AOV at the pixel centres,
 as raylab's one-sample rays, against raylab's ``object_id``). ``--fresh N``: N alternated fresh processes each, ``raylab render`` of the scene
-at 512x512 against a script that imports Mitsuba, loads the scene and renders its first frame.
+at 512x512 against a script that imports Mitsuba, loads the scene and renders its first frame;
+``--compare TREE`` adds ``raylab render`` of another checkout (e.g. ``/work/main``) to each
+round, alternated with the others; ``--fresh-only`` skips the in-process part. A fresh process
+imports raylab's modules from their bytecode caches where Python may write them (it compiles the
+sources otherwise, in every process: ``PYTHONDONTWRITEBYTECODE``); ``--bytecode`` lets the
+warm-up round write them, as an installed raylab's first run does. What was run is in the JSON.
 """
 
 from __future__ import annotations
@@ -201,33 +207,51 @@ image = np.asarray(mi.render(load(mi, json.load(open(sys.argv[1]))), spp=1, seed
 """
 
 
-def fresh_processes(count):
-    """Medians of ``count`` alternated fresh processes (after one pair that warms the file and
+def fresh_processes(count, compare=None, bytecode=False):
+    """Medians of ``count`` alternated fresh processes (after one round that warms the file and
     kernel caches): ``raylab render`` of scene (a) at 512x512 (writing its PNG, NPY, EXR and JSON),
     and a script that imports Mitsuba, loads the same scene (its meshes exported beforehand) and
-    renders its first frame with ``direct`` (2 emitter samples, no BSDF sample) into numpy."""
+    renders its first frame with ``direct`` (2 emitter samples, no BSDF sample) into numpy; with
+    ``compare`` (another checkout's root), that checkout's ``raylab render`` too, in every round.
+    ``bytecode``: the warm-up round may write the ``.pyc`` files of raylab's modules even where
+    ``PYTHONDONTWRITEBYTECODE`` is set (the later rounds read them either way, if written)."""
     from raylab.config import load_scene
 
-    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    env = dict(os.environ)
     if LLVM19.exists():
         env.setdefault("DRJIT_LIBLLVM_PATH", str(LLVM19))
-    raylab_s, mitsuba_s = [], []
+    warm_env = {k: v for k, v in env.items() if not (bytecode and k == "PYTHONDONTWRITEBYTECODE")}
+    trees = {"raylab": ROOT} | ({"compare": Path(compare).resolve()} if compare else {})
+    seconds = {name: [] for name in (*trees, "mitsuba")}
     with tempfile.TemporaryDirectory() as folder:
         doc = Path(folder) / "scene.json"
         doc.write_text(json.dumps(mitsuba_scene_dict(load_scene(SCENE), folder, INTEGRATORS["direct_e2_b0"])))
-        for _ in range(count + 1):
-            start = time.perf_counter()
-            subprocess.run([sys.executable, "-m", "raylab.cli", "render", str(SCENE), "--threads", "2", "-o",
-                            str(Path(folder) / "raylab.png")], check=True, capture_output=True, env=env, cwd=ROOT)
-            raylab_s.append(time.perf_counter() - start)
+        for round_ in range(count + 1):
+            round_env = warm_env if round_ == 0 else env
+            for name, tree in trees.items():
+                start = time.perf_counter()
+                subprocess.run([sys.executable, "-m", "raylab.cli", "render", str(SCENE), "--threads", "2", "-o",
+                                str(Path(folder) / f"{name}.png")], check=True, capture_output=True,
+                               env=dict(round_env, PYTHONPATH=str(tree)), cwd=tree)
+                seconds[name].append(time.perf_counter() - start)
             start = time.perf_counter()
             subprocess.run([sys.executable, "-c", FRESH_MITSUBA.replace("{variant!r}", repr(VARIANT)), str(doc)], check=True,
-                           capture_output=True, env=env, cwd=ROOT)
-            mitsuba_s.append(time.perf_counter() - start)
-    r, m = statistics.median(raylab_s[1:]), statistics.median(mitsuba_s[1:])
-    return {"raylab_render_process_s": r, "mitsuba_process_s": m, "ratio": r / m, "processes": count,
-            "raylab_range_s": [min(raylab_s[1:]), max(raylab_s[1:])],
-            "mitsuba_range_s": [min(mitsuba_s[1:]), max(mitsuba_s[1:])]}
+                           capture_output=True, env=dict(round_env, PYTHONPATH=str(ROOT)), cwd=ROOT)
+            seconds["mitsuba"].append(time.perf_counter() - start)
+    timed = {name: t[1:] for name, t in seconds.items()}
+    r, m = statistics.median(timed["raylab"]), statistics.median(timed["mitsuba"])
+    result = {"raylab_render_process_s": r, "mitsuba_process_s": m, "ratio": r / m, "processes": count,
+              "raylab_range_s": [min(timed["raylab"]), max(timed["raylab"])],
+              "mitsuba_range_s": [min(timed["mitsuba"]), max(timed["mitsuba"])],
+              "bytecode_written_by_warm_up": bytecode,
+              "pythondontwritebytecode": bool(os.environ.get("PYTHONDONTWRITEBYTECODE")),
+              "load_average": list(os.getloadavg()), "seconds": timed}
+    if compare:
+        c = statistics.median(timed["compare"])
+        result |= {"compare_tree": str(trees["compare"]), "compare_render_process_s": c,
+                   "compare_range_s": [min(timed["compare"]), max(timed["compare"])],
+                   "paired_ratio_median": statistics.median(a / b for a, b in zip(timed["raylab"], timed["compare"]))}
+    return result
 
 
 def main(argv=None) -> int:
@@ -238,7 +262,7 @@ def main(argv=None) -> int:
     sizes = [int(s) for s in argv[argv.index("--sizes") + 1].split(",")] if "--sizes" in argv else [512, 1024]
     repeats = int(argv[argv.index("--repeats") + 1]) if "--repeats" in argv else 9
     result = {"variant": VARIANT, "mitsuba": mi.__version__, "repeats": repeats,
-              "sizes": in_process(mi, sizes, repeats)}
+              "sizes": {} if "--fresh-only" in argv else in_process(mi, sizes, repeats)}
     for size, r in result["sizes"].items():
         print(f"scene (a) {size}: warm raylab {r['warm_s']['raylab'] * 1e3:.1f} ms, "
               + ", ".join(f"{k} {r['warm_s'][k] * 1e3:.1f} ms (raylab / it {r['warm_ratio_raylab_to'][k]:.2f}x)"
@@ -246,10 +270,14 @@ def main(argv=None) -> int:
               + "; cold " + ", ".join(f"{k} {v:.3f} s" for k, v in r["cold_s"].items())
               + f"; hit mask disagrees on {r['hit_mask_disagreements']} of {r['pixels']} pixels")
     if "--fresh" in argv:
-        result["fresh"] = fresh_processes(int(argv[argv.index("--fresh") + 1]))
+        compare = argv[argv.index("--compare") + 1] if "--compare" in argv else None
+        result["fresh"] = fresh_processes(int(argv[argv.index("--fresh") + 1]), compare, "--bytecode" in argv)
         f = result["fresh"]
         print(f"fresh process, 512²: raylab render {f['raylab_render_process_s']:.3f} s, Mitsuba "
               f"{f['mitsuba_process_s']:.3f} s: {f['ratio']:.2f}x (medians of {f['processes']} each)")
+        if compare:
+            print(f"  {compare}: raylab render {f['compare_render_process_s']:.3f} s; this tree / it, paired: "
+                  f"{f['paired_ratio_median']:.2f} (median)")
     folder = ROOT / "results"
     folder.mkdir(exist_ok=True)
     (folder / "bench_mitsuba.json").write_text(json.dumps(result, indent=2) + "\n")

@@ -14,6 +14,13 @@ dispatcher first replaces every lazy kernel it refers to by that kernel's dispat
 then (recursively), and :data:`prange` by ``numba.prange``; the kernel's own module name is
 rebound to the dispatcher too. Python callers that imported the name elsewhere keep calling the
 :class:`LazyKernel`: one attribute test and call more (about a microsecond).
+
+A cached kernel (``cache=True``) is loaded from numba's disk cache without numba's typing and
+lowering registries (:class:`LoadingCache`): numba refreshes its target context before every
+cache load, which imports some 50 of its modules, scipy.linalg among them, and installs their
+registries, 0.2 s of a fresh process (benchmarks/README.md, "Cold start, second pass"); a loaded
+kernel is object code and needs only what it links against. Compiling still refreshes first
+(numba's compiler does it itself), so a cache miss is compiled exactly as before.
 """
 
 from __future__ import annotations
@@ -22,12 +29,16 @@ import functools
 import sys
 import threading
 import types
+import weakref
 
-__all__ = ["FORWARDED", "LazyKernel", "njit", "numba_module", "prange", "when_numba_imported"]
+__all__ = ["FORWARDED", "LazyKernel", "loaded_kernels", "loading_cache", "njit", "numba_module", "prange",
+           "when_numba_imported"]
 
 _lock = threading.RLock()  # one thread makes a kernel's dispatcher (and numba's import)
 _hooks: list = []
 _numba = None
+_loading_cache = None  # the LoadingCache class, made with numba's import (None: numba lacks what it needs)
+_made = weakref.WeakSet()  # the dispatchers made by LazyKernels
 
 
 def when_numba_imported(hook) -> None:
@@ -42,7 +53,7 @@ def when_numba_imported(hook) -> None:
 
 def numba_module():
     """numba, imported on first need, with the lazy kernels known to its typing."""
-    global _numba
+    global _numba, _loading_cache
     if _numba is not None:
         return _numba
     with _lock:
@@ -54,11 +65,60 @@ def numba_module():
             def _typeof_lazy(value, context):  # a lazy kernel passed as a value types as its dispatcher
                 return typeof_impl(value.dispatcher, context)
 
+            _loading_cache = _make_loading_cache()
             _numba = numba
             for hook in _hooks:
                 hook()
             _hooks.clear()
     return _numba
+
+
+def _make_loading_cache():
+    """:class:`LoadingCache` over numba's ``FunctionCache``, or None if this numba's cache does
+    not have the two methods it relies on (then kernels keep numba's own cache)."""
+    from numba.core.caching import FunctionCache
+    from numba.core.runtime import nrt
+
+    if not all(hasattr(FunctionCache, name) for name in ("_guard_against_spurious_io_errors", "_load_overload")):
+        return None
+
+    class LoadingCache(FunctionCache):
+        """numba's cache of a kernel's compiled signatures, loaded without refreshing the target
+        context first (numba's ``Cache.load_overload`` does, to have it ready for a compile that a
+        load does not do). What a loaded library links against is set up instead: numba's runtime
+        (NRT: its compiled atomic helpers and C entry points, ``rtsys.initialize``) and the hash
+        secret symbols ``numba.cpython.hashing`` injects when imported; the C helpers and the
+        math externals come with the target context, numba's thread pool with the library's own
+        reload hook. Saving is numba's."""
+
+        def load_overload(self, sig, target_context):
+            nrt.rtsys.initialize(target_context)
+            import numba.cpython.hashing  # noqa: F401 - defines the _numba_hashsecret_* symbols
+
+            with self._guard_against_spurious_io_errors():
+                return self._load_overload(sig, target_context)
+
+    return LoadingCache
+
+
+def loading_cache():
+    """The class of the caches raylab's cached kernels load with (:class:`LoadingCache`, made when
+    numba is imported; None before, or when this numba's cache cannot be loaded that way)."""
+    return _loading_cache
+
+
+def loaded_kernels() -> dict[str, int]:
+    """``{"module.qualname": signatures}`` of the lazy kernels this process has loaded or compiled
+    signatures of (a kernel only referred to by another, its code inlined or linked into that
+    one's, has none), summed over kernels of one name: what the process paid in kernel loads."""
+    with _lock:
+        made = list(_made)
+    loaded: dict[str, int] = {}
+    for dispatcher in made:
+        if dispatcher.signatures:
+            name = f"{dispatcher.py_func.__module__}.{dispatcher.py_func.__qualname__}"
+            loaded[name] = loaded.get(name, 0) + len(dispatcher.signatures)
+    return loaded
 
 
 def _prange(*args):
@@ -93,7 +153,11 @@ class LazyKernel:
             numba = numba_module()
             with _lock:
                 if self._dispatcher is None:
-                    self._dispatcher = numba.njit(**self.options)(self.py_func)
+                    made = numba.njit(**self.options)(self.py_func)
+                    if _loading_cache is not None and type(getattr(made, "_cache", None)) is _loading_cache.__base__:
+                        made._cache.__class__ = _loading_cache  # the same cache, loaded without the refresh
+                    self._dispatcher = made
+                    _made.add(made)
                     _bind_references(self.py_func, numba)
                     home = sys.modules.get(self.py_func.__module__)
                     if home is not None and getattr(home, self.py_func.__name__, None) is self:

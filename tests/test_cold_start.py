@@ -82,3 +82,81 @@ def test_the_render_command_s_process_ends_at_once_with_its_output_flushed(tmp_p
                           str(tmp_path / "frame.txt")], capture_output=True, text=True, cwd=ROOT,
                          env={"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin"})
     assert bad.returncode == 2 and bad.stderr.startswith("raylab: error:")  # failures exit as before
+
+
+#: Modules numba imports only when it refreshes its target context (its typing and lowering
+#: registries), which its compiler does before compiling and its cache before loading.
+_REGISTRY_MODULES = ("numba.np.arraymath", "numba.np.npyimpl", "numba.typed.typeddict")
+
+_FRESH_RENDERS = """
+import json, sys
+import numpy as np
+sys.path.insert(0, "tests/reference_renders")
+from cases import CASES, compare, load_stored, render_case
+from raylab import jit
+problems = {f"{case.name} {backend} {threads}": compare(case, render_case(case, backend, threads), load_stored(case))
+            for case in CASES for backend, threads in (("packets", 2), ("embreex", 1))}
+loaded = jit.loaded_kernels()
+before = [m for m in REGISTRY if m in sys.modules]
+square_sum = jit.njit(lambda a: (a * a).sum())  # in no cache: compiled here, numba refreshing first
+value = float(square_sum(np.arange(10.0)))
+after = [m for m in REGISTRY if m in sys.modules]
+print(json.dumps({"problems": problems, "loaded": loaded, "before": before, "after": after, "value": value}))
+"""
+
+
+def test_a_fresh_process_loads_cached_kernels_without_numba_s_registries_and_renders_the_stored_images():
+    """raylab.jit.LoadingCache: in a fresh process whose kernels are all in numba's disk cache,
+    every stored reference render comes out bit for bit (both backends), no registry module of
+    numba is imported on the way (the refresh a cache load would do is skipped), and a kernel in
+    no cache is still compiled (numba's compiler refreshing first) and computes: sum of k^2 for
+    k < 10 = 285."""
+    sys.path.insert(0, str(ROOT / "tests" / "reference_renders"))
+    try:
+        from cases import CASES, render_case
+    finally:
+        sys.path.pop(0)
+    for case in CASES:  # every signature those renders need, in numba's disk cache (compiled if not)
+        for backend, threads in (("packets", 2), ("embreex", 1)):
+            render_case(case, backend, threads)
+    code = _FRESH_RENDERS.replace("REGISTRY", repr(_REGISTRY_MODULES))
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=ROOT,
+                         env={"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin"}).stdout
+    got = json.loads(out.splitlines()[-1])
+    assert {name: p for name, p in got["problems"].items() if p} == {}
+    assert len(got["problems"]) == 2 * len(CASES)
+    assert len(got["loaded"]) >= 10  # (a floor, so the check is not vacuous: 19 kernels today)
+    assert got["before"] == []
+    assert got["after"] == list(_REGISTRY_MODULES) and got["value"] == 285.0
+
+
+_SCENE_A_KERNELS = """
+import json
+from dataclasses import replace
+from raylab import jit
+from raylab.config import load_scene
+from raylab.render import render
+scene = load_scene("benchmarks/scenes/direct.toml")
+render(replace(scene, camera=replace(scene.camera, width=48, height=32)))
+first = jit.loaded_kernels()
+render(replace(scene, objects=tuple(replace(o, shading="exact") if o.name == "ball" else o for o in scene.objects),
+               camera=replace(scene.camera, width=48, height=32)))
+print(json.dumps({"scene_a": first, "with_exact_ball": jit.loaded_kernels()}))
+"""
+
+
+def test_a_frame_of_scene_a_loads_only_kernels_its_passes_use():
+    """A fresh process's frame of scene (a) (opaque meshes, Phong shading, a point and a spot
+    light, packets) loads no kernel of the passes it does not run: transmission, exact spheres,
+    the unfused shadow sum; the same scene with its ball made an exact sphere does load the
+    exact-sphere kernels (so the check can fail)."""
+    out = subprocess.run([sys.executable, "-c", _SCENE_A_KERNELS], capture_output=True, text=True, check=True,
+                         cwd=ROOT, env={"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin"}).stdout
+    got = json.loads(out.splitlines()[-1])
+    unused = ("raylab.render.transmission.", "raylab.trace.spheres.", "raylab.render.shadows.")
+    scene_a = got["scene_a"]
+    assert scene_a and not [name for name in scene_a if name.startswith(unused)]
+    assert any(name.startswith("raylab.scene.camera_directions.") for name in scene_a)  # what it does run
+    assert any(name.startswith("raylab.render.fused.") for name in scene_a)
+    exact = set(got["with_exact_ball"]) - set(scene_a)
+    assert any(name.startswith("raylab.trace.spheres.") for name in exact)
