@@ -33,6 +33,7 @@ __all__ = [
     "write_npy",
     "write_png",
     "write_text",
+    "PNG_COMPRESS_LEVEL",
 ]
 
 
@@ -111,19 +112,36 @@ def encode_srgb8(linear) -> np.ndarray:
     12.92 x for x <= 0.0031308, else 1.055 x^(1/2.4) − 0.055 (IEC 61966-2-1:1999): colour-science's
     ``cctf_encoding(x, function="sRGB")`` in its operations (tested equal bit for bit), written
     here because importing colour-science (it imports matplotlib) took most of a fresh
-    ``raylab render`` process (benchmarks/README.md, "Cold start"). NaN becomes 0.
+    ``raylab render`` process (benchmarks/README.md, "Cold start"). NaN becomes 0. Each value
+    takes the same operations as ``np.where(x <= 0.0031308, 12.92 x, 1.055 x^(1/2.4) - 0.055)``,
+    in place on one float64 copy rather than a temporary per step (two thirds of the time:
+    benchmarks/README.md, "Cold start, second pass").
     """
-    linear = np.clip(np.nan_to_num(np.asarray(linear, dtype=np.float64), nan=0.0), 0.0, 1.0)
-    encoded = np.where(linear <= 0.0031308, linear * 12.92, 1.055 * linear ** (1 / 2.4) - 0.055)
-    return np.round(np.clip(encoded, 0.0, 1.0) * 255.0).astype(np.uint8)
+    x = np.array(linear, dtype=np.float64)  # a copy: the steps below work in place
+    np.nan_to_num(x, copy=False, nan=0.0)
+    np.clip(x, 0.0, 1.0, out=x)
+    linear_part = x <= 0.0031308
+    encoded = np.power(x, 1 / 2.4)
+    encoded *= 1.055
+    encoded -= 0.055
+    encoded[linear_part] = x[linear_part] * 12.92
+    np.clip(encoded, 0.0, 1.0, out=encoded)
+    encoded *= 255.0
+    return np.round(encoded, out=encoded).astype(np.uint8)
+
+
+#: zlib's effort for PNG files (Pillow's default is 6): the same pixels, in files 10-30% larger
+#: written in about half the time (benchmarks/README.md, "Cold start, second pass").
+PNG_COMPRESS_LEVEL = 3
 
 
 def png_bytes(linear) -> bytes:
-    """A linear RGB (H, W, 3) float image as the bytes of an sRGB 8-bit PNG."""
+    """A linear RGB (H, W, 3) float image as the bytes of an sRGB 8-bit PNG
+    (zlib level :data:`PNG_COMPRESS_LEVEL`)."""
     from PIL import Image
 
     buffer = io.BytesIO()
-    Image.fromarray(encode_srgb8(linear)).save(buffer, format="PNG")
+    Image.fromarray(encode_srgb8(linear)).save(buffer, format="PNG", compress_level=PNG_COMPRESS_LEVEL)
     return buffer.getvalue()
 
 

@@ -33,3 +33,35 @@ def test_encode_srgb8_by_hand():
     """0 -> 0, 1 -> 255, 0.18 -> round(255 (1.055 · 0.18^(1/2.4) − 0.055)) = 118, NaN -> 0."""
     out = encode_srgb8(np.array([[[0.0, 1.0, 0.18], [np.nan, 2.0, -1.0]]]))
     assert out.tolist() == [[[0, 255, 118], [0, 255, 0]]]
+
+
+def test_encode_srgb8_leaves_its_input_as_it_was():
+    """It works in place on its own copy: the caller's float64 and float32 arrays are untouched."""
+    for dtype in (np.float64, np.float32):
+        image = np.array([[[np.nan, -0.5, 0.001], [0.5, 2.0, np.inf]]], dtype=dtype)
+        before = image.copy()
+        encode_srgb8(image)
+        np.testing.assert_array_equal(image, before)
+
+
+def test_png_bytes_hold_the_encoded_pixels_at_the_stated_zlib_level():
+    """The PNG decodes to encode_srgb8's pixels exactly, and its zlib stream's header says the
+    level band of PNG_COMPRESS_LEVEL (RFC 1950 FLEVEL: 0 for levels 0-1, 1 for 2-5, 2 for 6,
+    3 for 7-9)."""
+    import io
+    import struct
+
+    from PIL import Image
+
+    from raylab.output import PNG_COMPRESS_LEVEL, png_bytes
+
+    rng = np.random.default_rng(3)
+    image = np.where(rng.random((40, 56, 1)) < 0.3, 0.05, rng.random((40, 56, 3))).astype(np.float32)
+    data = png_bytes(image)
+    with Image.open(io.BytesIO(data)) as png:
+        np.testing.assert_array_equal(np.asarray(png.convert("RGB")), encode_srgb8(image))
+    at = data.index(b"IDAT")
+    assert struct.unpack(">I", data[at - 4:at])[0] > 2
+    flevel = data[at + 5] >> 6  # the zlib header's second byte, after the chunk type
+    band = 0 if PNG_COMPRESS_LEVEL < 2 else 1 if PNG_COMPRESS_LEVEL < 6 else 2 if PNG_COMPRESS_LEVEL == 6 else 3
+    assert flevel == band
