@@ -1,7 +1,7 @@
 """raylab against Mitsuba 3 (issue 20): scene (a), the same meshes and camera, side by side.
 
-Run: ``python benchmarks/bench_mitsuba.py [--sizes 512,1024] [--repeats N] [--fresh N [--compare TREE]
-[--bytecode] [--fresh-only]]`` —
+Run: ``python benchmarks/bench_mitsuba.py [--sizes 512,1024] [--repeats N] [--fresh N
+[--compare TREE,...] [--bytecode] [--fresh-only]]`` —
 prints a table, writes ``results/bench_mitsuba.json``. Needs the optional extra
 ``pip install -e ".[bench]"`` (``mitsuba``; Dr.Jit's LLVM backend wants LLVM 19, Debian's
 ``libllvm19``: LLVM 15 and 16 abort on the first render here); without Mitsuba it prints one
@@ -24,7 +24,7 @@ the rounds; the ratio is raylab / Mitsuba). A hit-mask check counts the pixels w
 renderer sees geometry and the other the background (Mitsuba's ``depth`` AOV at the pixel centres,
 as raylab's one-sample rays, against raylab's ``object_id``). ``--fresh N``: N alternated fresh processes each, ``raylab render`` of the scene
 at 512x512 against a script that imports Mitsuba, loads the scene and renders its first frame;
-``--compare TREE`` adds ``raylab render`` of another checkout (e.g. ``/work/main``) to each
+``--compare TREE,...`` adds ``raylab render`` of other checkouts (e.g. ``/work/main``) to each
 round, alternated with the others; ``--fresh-only`` skips the in-process part. A fresh process
 imports raylab's modules from their bytecode caches where Python may write them (it compiles the
 sources otherwise, in every process: ``PYTHONDONTWRITEBYTECODE``); ``--bytecode`` lets the
@@ -207,51 +207,49 @@ image = np.asarray(mi.render(load(mi, json.load(open(sys.argv[1]))), spp=1, seed
 """
 
 
-def fresh_processes(count, compare=None, bytecode=False):
+def fresh_processes(count, compare=(), bytecode=False):
     """Medians of ``count`` alternated fresh processes (after one round that warms the file and
     kernel caches): ``raylab render`` of scene (a) at 512x512 (writing its PNG, NPY, EXR and JSON),
     and a script that imports Mitsuba, loads the same scene (its meshes exported beforehand) and
     renders its first frame with ``direct`` (2 emitter samples, no BSDF sample) into numpy; with
-    ``compare`` (another checkout's root), that checkout's ``raylab render`` too, in every round.
-    ``bytecode``: the warm-up round may write the ``.pyc`` files of raylab's modules even where
-    ``PYTHONDONTWRITEBYTECODE`` is set (the later rounds read them either way, if written)."""
+    ``compare`` (other checkouts' roots), their ``raylab render`` too, in every round (the order
+    reversed every other round). ``bytecode``: the warm-up round may write the ``.pyc`` files of
+    raylab's modules even where ``PYTHONDONTWRITEBYTECODE`` is set (every round reads them then)."""
     from raylab.config import load_scene
 
     env = dict(os.environ)
     if LLVM19.exists():
         env.setdefault("DRJIT_LIBLLVM_PATH", str(LLVM19))
     warm_env = {k: v for k, v in env.items() if not (bytecode and k == "PYTHONDONTWRITEBYTECODE")}
-    trees = {"raylab": ROOT} | ({"compare": Path(compare).resolve()} if compare else {})
+    trees = {"raylab": ROOT} | {str(Path(tree).resolve()): Path(tree).resolve() for tree in compare}
     seconds = {name: [] for name in (*trees, "mitsuba")}
     with tempfile.TemporaryDirectory() as folder:
         doc = Path(folder) / "scene.json"
         doc.write_text(json.dumps(mitsuba_scene_dict(load_scene(SCENE), folder, INTEGRATORS["direct_e2_b0"])))
+        commands = {name: ([sys.executable, "-m", "raylab.cli", "render", str(SCENE), "--threads", "2", "-o",
+                            str(Path(folder) / f"raylab{k}.png")], tree) for k, (name, tree) in enumerate(trees.items())}
+        commands["mitsuba"] = ([sys.executable, "-c", FRESH_MITSUBA.replace("{variant!r}", repr(VARIANT)), str(doc)], ROOT)
         for round_ in range(count + 1):
             round_env = warm_env if round_ == 0 else env
-            for name, tree in trees.items():
+            for name in (list(commands) if round_ % 2 == 0 else list(commands)[::-1]):
+                command, tree = commands[name]
                 start = time.perf_counter()
-                subprocess.run([sys.executable, "-m", "raylab.cli", "render", str(SCENE), "--threads", "2", "-o",
-                                str(Path(folder) / f"{name}.png")], check=True, capture_output=True,
-                               env=dict(round_env, PYTHONPATH=str(tree)), cwd=tree)
+                subprocess.run(command, check=True, capture_output=True, env=dict(round_env, PYTHONPATH=str(tree)),
+                               cwd=tree)
                 seconds[name].append(time.perf_counter() - start)
-            start = time.perf_counter()
-            subprocess.run([sys.executable, "-c", FRESH_MITSUBA.replace("{variant!r}", repr(VARIANT)), str(doc)], check=True,
-                           capture_output=True, env=dict(round_env, PYTHONPATH=str(ROOT)), cwd=ROOT)
-            seconds["mitsuba"].append(time.perf_counter() - start)
     timed = {name: t[1:] for name, t in seconds.items()}
     r, m = statistics.median(timed["raylab"]), statistics.median(timed["mitsuba"])
-    result = {"raylab_render_process_s": r, "mitsuba_process_s": m, "ratio": r / m, "processes": count,
-              "raylab_range_s": [min(timed["raylab"]), max(timed["raylab"])],
-              "mitsuba_range_s": [min(timed["mitsuba"]), max(timed["mitsuba"])],
-              "bytecode_written_by_warm_up": bytecode,
-              "pythondontwritebytecode": bool(os.environ.get("PYTHONDONTWRITEBYTECODE")),
-              "load_average": list(os.getloadavg()), "seconds": timed}
-    if compare:
-        c = statistics.median(timed["compare"])
-        result |= {"compare_tree": str(trees["compare"]), "compare_render_process_s": c,
-                   "compare_range_s": [min(timed["compare"]), max(timed["compare"])],
-                   "paired_ratio_median": statistics.median(a / b for a, b in zip(timed["raylab"], timed["compare"]))}
-    return result
+    return {"raylab_render_process_s": r, "mitsuba_process_s": m, "ratio": r / m, "processes": count,
+            "raylab_range_s": [min(timed["raylab"]), max(timed["raylab"])],
+            "mitsuba_range_s": [min(timed["mitsuba"]), max(timed["mitsuba"])],
+            "paired_ratio_to_mitsuba": statistics.median(a / b for a, b in zip(timed["raylab"], timed["mitsuba"])),
+            "compare": [{"tree": name, "render_process_s": statistics.median(timed[name]),
+                         "range_s": [min(timed[name]), max(timed[name])],
+                         "paired_ratio_this_to_it": statistics.median(a / b for a, b in zip(timed["raylab"], timed[name]))}
+                        for name in trees if name != "raylab"],
+            "bytecode_written_by_warm_up": bytecode,
+            "pythondontwritebytecode": bool(os.environ.get("PYTHONDONTWRITEBYTECODE")),
+            "load_average": list(os.getloadavg()), "seconds": timed}
 
 
 def main(argv=None) -> int:
@@ -270,14 +268,15 @@ def main(argv=None) -> int:
               + "; cold " + ", ".join(f"{k} {v:.3f} s" for k, v in r["cold_s"].items())
               + f"; hit mask disagrees on {r['hit_mask_disagreements']} of {r['pixels']} pixels")
     if "--fresh" in argv:
-        compare = argv[argv.index("--compare") + 1] if "--compare" in argv else None
+        compare = argv[argv.index("--compare") + 1].split(",") if "--compare" in argv else ()
         result["fresh"] = fresh_processes(int(argv[argv.index("--fresh") + 1]), compare, "--bytecode" in argv)
         f = result["fresh"]
         print(f"fresh process, 512²: raylab render {f['raylab_render_process_s']:.3f} s, Mitsuba "
-              f"{f['mitsuba_process_s']:.3f} s: {f['ratio']:.2f}x (medians of {f['processes']} each)")
-        if compare:
-            print(f"  {compare}: raylab render {f['compare_render_process_s']:.3f} s; this tree / it, paired: "
-                  f"{f['paired_ratio_median']:.2f} (median)")
+              f"{f['mitsuba_process_s']:.3f} s: {f['ratio']:.2f}x (medians of {f['processes']} each; paired "
+              f"{f['paired_ratio_to_mitsuba']:.2f}), load average {f['load_average'][0]:.1f}")
+        for c in f["compare"]:
+            print(f"  {c['tree']}: raylab render {c['render_process_s']:.3f} s; this tree / it, paired: "
+                  f"{c['paired_ratio_this_to_it']:.2f} (median)")
     folder = ROOT / "results"
     folder.mkdir(exist_ok=True)
     (folder / "bench_mitsuba.json").write_text(json.dumps(result, indent=2) + "\n")
