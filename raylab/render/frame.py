@@ -34,8 +34,8 @@ from raylab.scene.lights import resolve_lights
 from raylab.shading.dispersion import Dispersion
 from raylab.trace import RayLog
 
-__all__ = ["COMPILED", "EXECUTIONS", "FUSED", "NUMPY", "PASS_OWNERS", "SETUP_CACHE_SIZE", "Execution", "Frame", "SceneObject",
-           "clear_setup_cache", "fill_background_compiled", "fill_background_numpy", "fill_misses"]
+__all__ = ["COMPILED", "EXECUTIONS", "FUSED", "FUSED_SUM", "NUMPY", "PASS_OWNERS", "SETUP_CACHE_SIZE", "Execution", "Frame",
+           "SceneObject", "clear_setup_cache", "fill_background_compiled", "fill_background_numpy", "fill_misses"]
 
 
 # ---------------------------------------------------------------------------------------
@@ -114,9 +114,13 @@ def _execution(name):
 NUMPY = _execution("numpy")
 COMPILED = _execution("compiled")
 EXECUTIONS = {e.name: e for e in (NUMPY, COMPILED)}
-#: The compiled passes with the fused band pipeline's shadowed sum (:mod:`raylab.render.fused`):
-#: what a frame of ``kernels = "compiled"`` runs where ``fused.covers`` it (the same image).
-FUSED = replace(COMPILED, name="fused", shadowed_colour=fused.shadowed_colour_fused)
+#: The compiled passes with the fused band pipeline's shadowed sum (:mod:`raylab.render.fused`,
+#: its first step): what a covered frame runs where ``fused.covers_shading`` says no (the same image).
+FUSED_SUM = replace(COMPILED, name="fused-sum", shadowed_colour=fused.shadowed_colour_fused)
+#: The fused band pipeline: the Phong hits lit, shadowed and summed in one compiled call per band
+#: (``fused.shade_fused``), the other shading modes' sums as in ``FUSED_SUM``: what a frame of
+#: ``kernels = "compiled"`` runs where ``fused.covers`` and ``fused.covers_shading`` it (the same image).
+FUSED = replace(FUSED_SUM, name="fused", shade=fused.shade_fused)
 
 
 # ---------------------------------------------------------------------------------------
@@ -234,6 +238,7 @@ class Frame:
             self.model_ambient = np.asarray(model.ambient[:3], dtype=np.float64)
             self.background = np.asarray(scene.background, dtype=np.float64)
             self.fused_lights = fused.fused_lights(self)  # None: the fused path does not cover the scene
+            self.fused_shading = fused.fused_shading(self)  # None: nor its shading step
             self._start(record_rays)
 
     def _start(self, record_rays):
@@ -251,7 +256,10 @@ class Frame:
         self.fresnel_branches_cut = 0  # Fresnel hits past the split depth: the weaker branch not cast
         self.inconsistent_media = 0  # interface events the medium stack contradicts (transmission.continuations)
         self.ray_threads = None  # threads per ray batch (None: the tracer's)
-        self.execution = FUSED if fused.covers(self) else self.kernels  # once per frame
+        if fused.covers(self):  # once per frame
+            self.execution = FUSED if fused.covers_shading(self) else FUSED_SUM
+        else:
+            self.execution = self.kernels
         self.cache_lock = threading.Lock()
         for obj in self.objects:
             obj.cache = {}

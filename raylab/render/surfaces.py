@@ -51,6 +51,7 @@ __all__ = [
     "lighting_compiled",
     "lighting_numpy",
     "shade_compiled",
+    "shade_grouped",
     "shade_numpy",
     "sphere_surface_points",
 ]
@@ -290,6 +291,13 @@ def shade_compiled(frame, hits, directions, idx, out, view=None):
     """:func:`shade_numpy` with the hits grouped in one pass without the GIL (:func:`group_hits`, a
     counting sort), the Phong groups lit in one call and the flat and shadowed Gouraud ones looked
     up side by side, bit for bit what object by object gives."""
+    shade_grouped(frame, hits, directions, idx, out, view, _shade_phong_groups)
+
+
+def shade_grouped(frame, hits, directions, idx, out, view, shade_phong):
+    """:func:`shade_compiled` with its Phong groups handed to ``shade_phong(frame, hits,
+    directions, groups, out, view)`` (``groups``: (object, side, rows)): the fused band pipeline
+    (``raylab.render.fused``) lights and shadows them in one compiled call."""
     two_side = frame.scene.light_model.two_side
     order = np.empty(idx.size, np.int64)
     starts = np.empty(2 * len(frame.objects) + 1, np.int64)
@@ -306,7 +314,7 @@ def shade_compiled(frame, hits, directions, idx, out, view=None):
         else:
             _shade_object(frame, obj, side, hits, directions, rows, out, view)
     if phong:
-        _shade_phong_groups(frame, hits, directions, phong, out, view)
+        shade_phong(frame, hits, directions, phong, out, view)
     if cached:
         _shade_cached_groups(frame, hits, directions, cached, out)
 

@@ -55,10 +55,14 @@ from raylab.shading.transparency import check_eta
 
 __all__ = [
     "FINGERPRINT",
+    "SOA_BLOCK",
     "LightingGroup",
+    "gather_run",
+    "light_run",
     "light_terms_compiled",
     "lighting_compiled",
     "lighting_compiled_groups",
+    "lighting_tables",
     "refract_compiled",
     "shadowed_sum_compiled",
     "shadowed_sum_row",
@@ -230,6 +234,59 @@ def _viewer_from_rays(d, soa, k):
 
 
 
+@njit(inline="always", **JIT_PART)
+def gather_run(p, rows, lo, hi, wo, wo_step, wo_from_rays, soa, rays):
+    """The points ``p[rows[i]]`` of a run ``lo:hi`` into rows 0-2 of ``soa`` (rounded to its dtype,
+    as ``astype`` rounds) and their viewer directions ``wo[rows[i] · wo_step]`` into rows 6-8, or
+    into ``rays`` (float64, for :func:`viewer_from_rays`) when they are ray directions; the
+    normals (rows 3-5) are the caller's."""
+    for i in range(lo, hi):
+        j = rows[i]
+        s = i - lo
+        soa[0, s] = p[j, 0]
+        soa[1, s] = p[j, 1]
+        soa[2, s] = p[j, 2]
+        q = j * wo_step
+        if wo_from_rays:
+            rays[0, s] = wo[q, 0]
+            rays[1, s] = wo[q, 1]
+            rays[2, s] = wo[q, 2]
+        else:
+            soa[6, s] = wo[q, 0]
+            soa[7, s] = wo[q, 1]
+            soa[8, s] = wo[q, 2]
+
+
+@njit(inline="always", **JIT_PART)
+def light_run(soa, rays, k, wo_from_rays, zero, one, prms, flags, codes, base, work, lit, terms, base_out, direct_out,
+              lit_out, at):
+    """Every light at a gathered run of ``k`` points (:func:`gather_run` and the normals in
+    ``soa``): the viewer directions from the rays if need be, limited with the normals
+    (``_pass_limits``), then each light's three passes (``_light_block``: ``prms[l]``,
+    ``flags[l]``, the model ``codes``); rows ``at:at + k`` of ``base_out`` receive ``base`` plus
+    the lights' ambient terms added in order in float64, of ``direct_out[l]`` each light's
+    direct term, of ``lit_out[l]`` where it has a channel > 0."""
+    if wo_from_rays:
+        _viewer_from_rays(rays, soa, k)
+    _pass_limits(soa, k, zero, one)
+    for s in range(k):
+        base_out[at + s, 0] = base[0]
+        base_out[at + s, 1] = base[1]
+        base_out[at + s, 2] = base[2]
+    for li in range(prms.shape[0]):
+        _light_block(soa, k, prms[li], flags[li], codes[0], codes[1], codes[2], work, lit, terms)
+        for s in range(k):  # the lights added in order, in float64
+            i = at + s
+            base_out[i, 0] += terms[0, s]
+            base_out[i, 1] += terms[1, s]
+            base_out[i, 2] += terms[2, s]
+            d0, d1, d2 = terms[3, s], terms[4, s], terms[5, s]
+            direct_out[li, i, 0] = d0
+            direct_out[li, i, 1] = d1
+            direct_out[li, i, 2] = d2
+            lit_out[li, i] = d0 > zero or d1 > zero or d2 > zero
+
+
 def _cached_kernels(fingerprint):
     """The kernels called from Python, compiled with ``cache=True``; ``fingerprint`` (the
     registry's, :data:`FINGERPRINT`) is their closure variable, hence part of numba's cache key:
@@ -283,46 +340,16 @@ def _cached_kernels(fingerprint):
         one = prms[0, 0, _ONE]
         for g in range(bounds.shape[0] - 1):
             sign = signs[g]
-            spec_code, att_code, spot_code = codes[g, 0], codes[g, 1], codes[g, 2]
             for lo in range(bounds[g], bounds[g + 1], _BLOCK):
                 hi = min(bounds[g + 1], lo + _BLOCK)
-                k = hi - lo
+                gather_run(p, rows, lo, hi, wo, wo_step, wo_from_rays, soa, rays)
                 for i in range(lo, hi):
-                    j = rows[i]
                     s = i - lo
-                    soa[0, s] = p[j, 0]
-                    soa[1, s] = p[j, 1]
-                    soa[2, s] = p[j, 2]
                     soa[3, s] = sign * n[i, 0]
                     soa[4, s] = sign * n[i, 1]
                     soa[5, s] = sign * n[i, 2]
-                    q = j * wo_step
-                    if wo_from_rays:
-                        rays[0, s] = wo[q, 0]
-                        rays[1, s] = wo[q, 1]
-                        rays[2, s] = wo[q, 2]
-                    else:
-                        soa[6, s] = wo[q, 0]
-                        soa[7, s] = wo[q, 1]
-                        soa[8, s] = wo[q, 2]
-                    base_out[i, 0] = bases[g, 0]
-                    base_out[i, 1] = bases[g, 1]
-                    base_out[i, 2] = bases[g, 2]
-                if wo_from_rays:
-                    _viewer_from_rays(rays, soa, k)
-                _pass_limits(soa, k, zero, one)
-                for li in range(prms.shape[1]):
-                    _light_block(soa, k, prms[g, li], flags[g, li], spec_code, att_code, spot_code, work, lit, terms)
-                    for i in range(lo, hi):  # the lights added in order, in float64
-                        s = i - lo
-                        base_out[i, 0] += terms[0, s]
-                        base_out[i, 1] += terms[1, s]
-                        base_out[i, 2] += terms[2, s]
-                        d0, d1, d2 = terms[3, s], terms[4, s], terms[5, s]
-                        direct_out[li, i, 0] = d0
-                        direct_out[li, i, 1] = d1
-                        direct_out[li, i, 2] = d2
-                        lit_out[li, i] = d0 > zero or d1 > zero or d2 > zero
+                light_run(soa, rays, hi - lo, wo_from_rays, zero, one, prms[g], flags[g], codes[g], bases[g], work,
+                          lit, terms, base_out, direct_out, lit_out, lo)
 
     @njit(**JIT)
     def refract_kernel(d, n, eta, eta_step, out, tir):
@@ -642,31 +669,49 @@ def lighting_compiled_groups(points, normals, wo, lights, groups, *, dtype=np.fl
     counts = [int(g.count) for g in groups]
     if any(c < 0 for c in counts) or sum(counts) != rows.size:
         raise ValueError(f"group counts {counts} must be >= 0 and add up to the {rows.size} rows")
-    codes = np.array([_codes(g.specular_method, g.attenuation_method, g.spot_method) for g in groups],
-                     dtype=np.int64)
     lights = tuple(lights)
+    prms, flags, codes, signs, bases = lighting_tables(lights, groups, dtype)
     m = rows.size
     base_rgb = np.empty((m, 3))
     direct_rgb = np.empty((len(lights), m, 3), dtype=dtype)
     lit = np.empty((len(lights), m), dtype=bool)
     bounds = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
-    bases = np.array([np.asarray(g.base, dtype=np.float64).reshape(3) for g in groups]).reshape(-1, 3)
     if not lights:
         for g in range(len(groups)):
             base_rgb[bounds[g]:bounds[g + 1]] = bases[g]
         return base_rgb, direct_rgb, lit
     if m == 0:
         return base_rgb, direct_rgb, lit
-    tables = [[_parameters(light, g.material, dtype, g.specular_method, g.diffuse_method) for light in lights]
-              for g in groups]
-    prms = np.array([[t[0] for t in table] for table in tables])
-    flags = np.array([[t[1:] for t in table] for table in tables], dtype=np.int64)
-    signs = np.array([float(g.normal_sign) for g in groups])
     block = min(_BLOCK, m)
     _lighting_kernel(p, rows, n, signs, w, step, bool(wo_from_rays), prms, flags, codes, bases, bounds,
                      np.empty((9, block), dtype=dtype), np.empty((3, block)), np.empty((4, block), dtype=dtype),
                      np.empty((1, block), dtype=bool), np.empty((6, block), dtype=dtype), base_rgb, direct_rgb, lit)
     return base_rgb, direct_rgb, lit
+
+
+def lighting_tables(lights, groups, dtype):
+    """The kernels' constants of each group (:class:`LightingGroup`; its count is not read) and
+    light, as :func:`lighting_compiled_groups` hands them to its kernel:
+    ``(prms (G, L, NPRM) of dtype, flags (G, L, 3) int64, codes (G, 3) int64, signs (G,), bases (G, 3))``
+    (the per-light parameters, the light's flags, the model codes, the normal sign, the base colour).
+    The fused band pipeline (``raylab.render.fused``) builds them once per frame setup."""
+    dtype = np.dtype(dtype)
+    groups = [LightingGroup(*g) for g in groups]
+    lights = tuple(lights)
+    codes = np.array([_codes(g.specular_method, g.attenuation_method, g.spot_method) for g in groups],
+                     dtype=np.int64).reshape(-1, 3)
+    tables = [[_parameters(light, g.material, dtype, g.specular_method, g.diffuse_method) for light in lights]
+              for g in groups]
+    prms = np.array([[t[0] for t in table] for table in tables], dtype=dtype).reshape(len(groups), len(lights), _NPRM)
+    flags = np.array([[t[1:] for t in table] for table in tables], dtype=np.int64).reshape(len(groups), len(lights), 3)
+    signs = np.array([float(g.normal_sign) for g in groups])
+    bases = np.array([np.asarray(g.base, dtype=np.float64).reshape(3) for g in groups]).reshape(-1, 3)
+    return prms, flags, codes, signs, bases
+
+
+#: The most points of one run of :func:`gather_run` and :func:`light_run` (the lighting kernel's
+#: block; the fused band pipeline, ``raylab.render.fused``, sizes its scratch with it).
+SOA_BLOCK = _BLOCK
 
 
 @njit(inline="always", **JIT_PART)

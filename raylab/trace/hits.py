@@ -39,6 +39,7 @@ __all__ = [
     "empty_hits",
     "error_bound",
     "offset_origins",
+    "phong_normal",
     "phong_normals",
     "refine",
     "refine_hits",
@@ -211,10 +212,25 @@ def refine_parallel(t, prim, geom, u, v, face_offset, faces, vertices, face_norm
                    vv[lo:hi], face_out[lo:hi], error[lo:hi])
 
 
+@njit(inline="always", **JIT)
+def phong_normal(vertex_normals, faces, face_normals, f, u, v):
+    """``normalize((1−u−v) n0 + u n1 + v n2)`` on face ``f`` (a hit's), or the face normal where
+    that vanishes: the one statement of the interpolated normal, which :func:`phong_normals` and
+    the fused band pipeline (``raylab.render.fused``) call."""
+    a, b, c, i0, i1, i2 = _corner_weights(faces, f, u, v)
+    x = c * vertex_normals[i0, 0] + a * vertex_normals[i1, 0] + b * vertex_normals[i2, 0]
+    y = c * vertex_normals[i0, 1] + a * vertex_normals[i1, 1] + b * vertex_normals[i2, 1]
+    z = c * vertex_normals[i0, 2] + a * vertex_normals[i1, 2] + b * vertex_normals[i2, 2]
+    length = math.sqrt(x * x + y * y + z * z)
+    if length > 0:
+        return x / length, y / length, z / length
+    return face_normals[f, 0], face_normals[f, 1], face_normals[f, 2]
+
+
 @njit(**JIT)
 def phong_normals(vertex_normals, faces, face, u, v, rows, face_normals, out):
-    """out[i] = normalize((1−u−v) n0 + u n1 + v n2) of hit ``rows[i]`` (its ``face``, ``u``, ``v``),
-    or the face normal where that vanishes; zero where ``face < 0`` (a miss)."""
+    """out[i] = :func:`phong_normal` of hit ``rows[i]`` (its ``face``, ``u``, ``v``); zero where
+    ``face < 0`` (a miss)."""
     for i in range(rows.shape[0]):
         r = rows[i]
         f = face[r]
@@ -223,16 +239,4 @@ def phong_normals(vertex_normals, faces, face, u, v, rows, face_normals, out):
             out[i, 1] = 0.0
             out[i, 2] = 0.0
             continue
-        a, b, c, i0, i1, i2 = _corner_weights(faces, f, u[r], v[r])
-        x = c * vertex_normals[i0, 0] + a * vertex_normals[i1, 0] + b * vertex_normals[i2, 0]
-        y = c * vertex_normals[i0, 1] + a * vertex_normals[i1, 1] + b * vertex_normals[i2, 1]
-        z = c * vertex_normals[i0, 2] + a * vertex_normals[i1, 2] + b * vertex_normals[i2, 2]
-        length = math.sqrt(x * x + y * y + z * z)
-        if length > 0:
-            out[i, 0] = x / length
-            out[i, 1] = y / length
-            out[i, 2] = z / length
-        else:
-            out[i, 0] = face_normals[f, 0]
-            out[i, 1] = face_normals[f, 1]
-            out[i, 2] = face_normals[f, 2]
+        out[i, 0], out[i, 1], out[i, 2] = phong_normal(vertex_normals, faces, face_normals, f, u[r], v[r])

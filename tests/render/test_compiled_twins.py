@@ -340,11 +340,11 @@ def test_every_pass_has_its_numpy_statement_and_its_compiled_twin_beside_it():
         try:
             made = frame.Frame(scene, geometry)
             assert made.kernels is frame.EXECUTIONS[kernels]
-            # an opaque scene on the packet backend: compiled frames take the fused shadowed sum
-            # (raylab.render.fused), the other passes the compiled ones
+            # an opaque scene on the packet backend: compiled frames take the fused band pipeline
+            # (raylab.render.fused: the shading and the shadowed sum), the other passes the compiled ones
             want = frame.FUSED if kernels == "compiled" else frame.NUMPY
             assert made.execution is want
-            assert [getattr(want, p) for p in passes - {"shadowed_colour"}] == \
-                [getattr(made.kernels, p) for p in passes - {"shadowed_colour"}]
+            assert [getattr(want, p) for p in passes - {"shadowed_colour", "shade"}] == \
+                [getattr(made.kernels, p) for p in passes - {"shadowed_colour", "shade"}]
         finally:
             geometry.close()

@@ -1,8 +1,10 @@
-"""The fused band pipeline's shadowed sum (raylab.render.fused) against today's path.
+"""The fused band pipeline (raylab.render.fused) against the unfused path.
 
-Its arithmetic is today's, operation for operation (the same shadow rays, rounded to float32 as
-the batches round them; occlusion is a yes/no answer per ray; the same sum), so the stated
-tolerance is zero: images, depths, object ids, ray counts and lit-hit counts must be identical.
+Its arithmetic is the unfused path's, operation for operation (the same Phong normals, the same
+points and normals rounded to the shading dtype, the same light passes in the same order, the
+same shadow rays rounded to float32 as the batches round them; occlusion is a yes/no answer per
+ray; the same sum), so the stated tolerance is zero: images, depths, object ids, ray counts,
+hits and lit-hit counts must be identical.
 """
 
 import sys
@@ -15,7 +17,10 @@ from raylab import numerics
 from raylab.config import read_toml, scene_from_dict
 from raylab.keypath import apply_override
 from raylab.render import frame as frames
-from raylab.render import fused, render, shadows
+from raylab.render import fused, render, shadows, surfaces
+from raylab.scene.camera import camera_rays
+from raylab.shading import kernels
+from raylab.trace.tracer import Tracer
 from raylab.plan import make_plan
 from raylab.render.geometry import SceneGeometry, exact_sphere
 from raylab.scene.lights import resolve_lights
@@ -56,6 +61,7 @@ def _same(a, b):
         assert np.array_equal(getattr(a, field), getattr(b, field)), field
     assert a.stats["rays"] == b.stats["rays"]
     assert a.stats["lights"] == b.stats["lights"]
+    assert a.stats["hits"] == b.stats["hits"]
 
 
 @pytest.mark.parametrize("name", ["direct", "glass"])
@@ -178,3 +184,174 @@ def test_bands_cast_on_several_threads_take_todays_path(monkeypatch):
     fused.shadowed_colour_fused(Band(), np.zeros((1, 3)), np.zeros((1, 1, 3)), np.ones((1, 1), bool), None, None,
                                 None, None)
     assert len(calls) == 1
+
+
+# ---------------------------------------------------------------------------------------
+# The fused shading step: normals, light terms, shadow rays and sums in one call per band
+# ---------------------------------------------------------------------------------------
+_LIGHTS = [
+    {"name": "near", "position": [1.5, 3.0, 2.0, 1.0], "constant_attenuation": 0.5, "linear_attenuation": 0.2,
+     "quadratic_attenuation": 0.05},
+    {"name": "spot", "position": [-2.0, 3.0, 1.0, 1.0], "spot_direction": [0.5, -0.8, -0.3], "spot_cutoff_deg": 35.0,
+     "spot_exponent": 8.0, "diffuse": [0.5, 0.5, 0.8], "specular": [0.9, 0.8, 0.7]},
+    {"name": "unshadowed", "position": [0.0, 2.0, 4.0, 1.0], "diffuse": [0.3, 0.2, 0.1], "ambient": [0.05, 0.0, 0.1],
+     "shadows": False},
+    {"name": "off", "position": [0.0, 5.0, 0.0, 1.0], "enabled": False},
+    {"name": "headlamp", "position": [0.3, 0.2, 0.0, 1.0], "attach": "camera", "diffuse": [0.2, 0.2, 0.2]},
+]
+
+
+def _mixed_objects(all_phong):
+    """Objects of several materials, model overrides and shading modes (flat, Gouraud, the exact
+    torus, Phong with GGX, with Phong's lobe, inverse-square attenuation and the course's spot),
+    and an open card with a back material (seen from both sides); all Phong with ``all_phong``."""
+    objects = [
+        {"name": "floor", "shape": plane([6.0, 6.0]), "material": "white_plastic"},
+        {"name": "ball", "shape": {"type": "sphere", "radius": 0.5, "subdivisions": 2},
+         "translate": [-1.0, 0.5, 0.0], "material": "gold", "shading": "flat"},
+        {"name": "box", "shape": {"type": "box", "size": [0.7, 0.7, 0.7]}, "translate": [1.0, 0.35, -0.4],
+         "rotate_deg": [0.0, 30.0, 0.0], "material": "ruby", "shading": "gouraud"},
+        {"name": "ring", "shape": {"type": "torus", "major_radius": 0.45, "minor_radius": 0.15},
+         "translate": [0.1, 0.15, 0.9], "material": "chrome", "shading": "exact"},
+        {"name": "bead", "shape": {"type": "sphere", "radius": 0.3, "subdivisions": 3}, "translate": [0.3, 0.3, -1.3],
+         "material": {"preset": "jade", "shininess": 90}, "lighting": {"specular": "ggx"}},
+        {"name": "pebble", "shape": {"type": "sphere", "radius": 0.25, "subdivisions": 3},
+         "translate": [-0.4, 0.25, 1.2], "material": "copper",
+         "lighting": {"specular": "phong", "attenuation": "inverse-square", "spot": "cone"}},
+        {"name": "card", "shape": plane([1.2, 0.8]), "translate": [-0.2, 0.9, -0.6], "rotate_deg": [-110.0, 25.0, 0.0],
+         "material": "emerald", "back_material": "turquoise"},
+    ]
+    for obj in objects:
+        obj["shading"] = "phong" if all_phong else obj.get("shading", "phong")
+    return objects
+
+
+def _mixed_scene(*, all_phong, two_side, local_viewer, precision, threads, orthographic=False):
+    cam = camera((0.4, 1.8, 3.6), (0.0, 0.4, 0.0), width=72, height=52,
+                 **({"projection": "orthographic", "ortho_height": 3.5} if orthographic else {"fov_deg": 50.0}))
+    doc = scene_doc(_mixed_objects(all_phong), _LIGHTS, camera=cam,
+                    render={"backend": "packets", "threads": threads, "precision": precision, "band_rows": 8},
+                    ambient=[0.2, 0.2, 0.25], two_side=two_side, local_viewer=local_viewer)
+    return scene_from_dict(doc, source="t")
+
+
+def _spied(monkeypatch, module, name, calls):
+    real = getattr(module, name)
+
+    def spy(*args, **kw):
+        calls.append(name)
+        return real(*args, **kw)
+
+    monkeypatch.setattr(module, name, spy)
+
+
+@pytest.mark.parametrize("all_phong, two_side, local_viewer, precision, threads, orthographic", [
+    (False, True, True, "float32", 1, False),
+    (False, False, False, "float64", 2, False),
+    (True, True, False, "float32", 2, False),
+    (True, False, True, "float64", 1, False),
+    (True, True, True, "float32", 1, True),  # an orthographic local viewer: wo toward the eye, not -d
+])
+def test_several_objects_materials_and_shading_modes_are_identical_fused(all_phong, two_side, local_viewer,
+                                                                         precision, threads, orthographic,
+                                                                         monkeypatch):
+    """Flat, Gouraud, exact and Phong objects with their own materials, back materials and model
+    overrides under an attenuated point light, a spot, a light without shadows, a disabled one and
+    one attached to the camera, in bands of 8 rows (some empty: the sky above the floor): the fused
+    frame is the unfused one bit for bit, with the same rays, hits and lit hits per light. Every
+    Phong hit goes through the fused kernel; where every object is Phong no per-hit array is made
+    (no grouping, no normals array, no lighting call, no unfused shadowed sum)."""
+    scene = _mixed_scene(all_phong=all_phong, two_side=two_side, local_viewer=local_viewer, precision=precision,
+                         threads=threads, orthographic=orthographic)
+    calls, shaded = [], []
+    real = fused._shade_kernel
+
+    def kernel(*args):
+        shaded.append(args[5].size)  # the rows lit in the call
+        return real(*args)
+
+    with monkeypatch.context() as m:
+        m.setattr(fused, "_shade_kernel", kernel)
+        for module, name in ((surfaces, "group_hits"), (kernels, "lighting_compiled_groups"),
+                             (Tracer, "shading_normals"), (shadows, "shadowed_colour")):
+            _spied(m, module, name, calls)
+        a = render(scene)
+    with monkeypatch.context() as m:
+        _unfused(m)
+        b = render(scene)
+    _same(a, b)
+    assert a.stats["bands"] > 4 and a.stats["rays"]["shadow"] > 1000
+    assert all(light["lit_hits"] > 0 for light in a.stats["lights"] if light["name"] != "off")
+    assert shaded and min(shaded) > 0
+    if all_phong:
+        assert sum(shaded) == a.stats["hits"]  # every hit, in the fused call
+        assert calls == []
+    else:
+        assert "group_hits" in calls and "shadowed_colour" not in calls  # the flat/Gouraud sums fused too
+        assert 0 < sum(shaded) < a.stats["hits"]
+
+
+def test_the_fused_shading_is_the_first_steps_frame_and_needs_shadow_rays_from_the_hits(monkeypatch):
+    """The benchmarks' switch (``fused.SHADING`` False) sends a covered frame to the first step
+    (``FUSED_SUM``), with the same image; ``shadow_origin = "tangent-planes"`` (shadow rays from
+    moved points) keeps the first step too."""
+    scene = _mixed_scene(all_phong=True, two_side=False, local_viewer=True, precision="float32", threads=1)
+    geometry = SceneGeometry(scene, threads=1)
+    try:
+        assert frames.Frame(scene, geometry).execution is frames.FUSED
+        a = render(scene, geometry=geometry)
+        monkeypatch.setattr(fused, "SHADING", False)
+        assert frames.Frame(scene, geometry).execution is frames.FUSED_SUM
+        b = render(scene, geometry=geometry)
+    finally:
+        geometry.close()
+    _same(a, b)
+    monkeypatch.setattr(fused, "SHADING", True)
+    tangent = scene_from_dict({**scene_doc(_mixed_objects(True), _LIGHTS,
+                                           render={"backend": "packets", "shadow_origin": "tangent-planes"})},
+                              source="t")
+    geometry = SceneGeometry(tangent, threads=1)
+    try:
+        assert frames.Frame(tangent, geometry).execution is frames.FUSED_SUM
+    finally:
+        geometry.close()
+
+
+@pytest.mark.parametrize("precision", ["float32", "float64"])
+def test_the_fused_shading_of_no_hit_one_hit_and_block_edges_is_the_unfused(precision):
+    """``shade_fused`` on a band's hits, one call per selection: none, one hit (on each object),
+    runs cut at the scratch's 1024 and the block's 4096 hits (over 4200 hits, the objects'
+    hits interleaved in ray order): the colours written, the rows left alone, the shadow rays and
+    lit hits are the unfused path's (``surfaces.shade_compiled``) exactly."""
+    doc = scene_doc(_mixed_objects(True), _LIGHTS, camera=camera((0.4, 1.8, 3.6), (0.0, 0.4, 0.0), width=112,
+                                                                 height=80, fov_deg=50.0),
+                    render={"backend": "packets", "threads": 1, "precision": precision}, two_side=True,
+                    local_viewer=True)
+    scene = scene_from_dict(doc, source="t")
+    geometry = SceneGeometry(scene, threads=1)
+    try:
+        frame = frames.Frame(scene, geometry)
+        assert frame.execution is frames.FUSED
+        eye, dirs = camera_rays(scene.camera, slice(0, scene.camera.height), seed=0)
+        directions = dirs.reshape(-1, 3)
+        hits = frame.tracer.intersect(eye.reshape(-1, 3), directions, kind="primary", tile_width=scene.camera.width,
+                                      threads=1)
+        idx = np.flatnonzero(hits.hit)
+        assert idx.size > 4200 and len(set(hits.geom[idx])) == len(scene.objects)
+        firsts = [idx[hits.geom[idx] == g][:1] for g in range(len(scene.objects))]
+        selections = [idx[:0], *firsts, idx[:1025], idx[1000:4100], idx]
+        for sel in selections:
+            results = []
+            for shade in (surfaces.shade_compiled, fused.shade_fused):
+                band = frame.for_band(ray_threads=1)
+                band.ray_log = type(frame.ray_log)()
+                out = np.full((directions.shape[0], 3), -7.0, dtype=np.float32)
+                shade(band, hits, directions, sel, out)
+                results.append((out, band.shadow_tested, band.lit_hits, band.ray_log.rays))
+            (out_a, *counts_a), (out_b, *counts_b) = results
+            assert np.array_equal(out_a, out_b), sel.size
+            assert counts_a == counts_b, sel.size
+            assert np.all(out_b[np.setdiff1d(np.arange(out.shape[0]), sel)] == -7.0)  # no other row written
+            assert np.all(out_b[sel] >= 0.0)
+    finally:
+        geometry.close()
