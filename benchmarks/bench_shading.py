@@ -2,7 +2,10 @@
 
 Run: ``python benchmarks/bench_shading.py`` (prints a table; nothing is written);
 ``python benchmarks/bench_shading.py --models`` instead times each specular model's kernel
-against Blinn-Phong's (:func:`models_main`: one thread, interleaved rounds, ns per point and light).
+against Blinn-Phong's (:func:`models_main`: one thread, interleaved rounds, ns per point and light);
+``python benchmarks/bench_shading.py --pow`` times the kernels' float32 power
+(``raylab.fastpow``) against libm's ``powf`` in the same compiled loop, and says whether the loop
+is vectorised (:func:`pow_main`).
 
 Workload: 512 x 512 = 262,144 float32 hit points on a unit sphere seen from +z (normals
 the sphere's, ``wo = (0, 0, 1)`` broadcast as the renderer passes it without a local
@@ -161,5 +164,63 @@ def models_main() -> None:
               f"{median / base:5.2f}x blinn-phong (rounds {per_round[0]:.2f}-{per_round[-1]:.2f})")
 
 
+#: Rounds of :func:`pow_main` (interleaved: each round times both loops).
+POW_ROUNDS = 21
+
+
+def pow_main() -> None:
+    """``raylab.fastpow.pow_float32`` against libm's ``powf`` (numba's ``x ** n`` of float32), each
+    in the same compiled loop over 2^20 float32 bases in [0, 1] and the exponents 4, 32 and 128,
+    one thread; medians and minima of :data:`POW_ROUNDS` interleaved rounds, ns per element; and
+    the packed (SIMD) and scalar fused multiply-adds in the fast loop's machine code (a loop LLVM
+    did not vectorise has scalar ``vfmadd...sd`` only)."""
+    import re
+
+    from raylab.fastpow import pow_float32
+    from raylab.jit import njit
+
+    @njit(nogil=True, error_model="numpy")
+    def fast_loop(x, n, out):
+        for i in range(x.shape[0]):
+            out[i] = pow_float32(x[i], n)
+
+    @njit(nogil=True, error_model="numpy")
+    def libm_loop(x, n, out):
+        for i in range(x.shape[0]):
+            out[i] = x[i] ** n
+
+    x = np.random.default_rng(0).uniform(0.0, 1.0, 1 << 20).astype(np.float32)
+    out = np.empty_like(x)
+    exponents = [np.float32(e) for e in (4.0, 32.0, 128.0)]
+    loops = {"fastpow": fast_loop, "libm powf": libm_loop}
+    for loop in loops.values():
+        loop(x, exponents[0], out)
+    times = {(name, float(e)): [] for name in loops for e in exponents}
+    for _ in range(POW_ROUNDS):
+        for e in exponents:
+            for name, loop in loops.items():
+                t0 = time.perf_counter()
+                loop(x, e, out)
+                times[name, float(e)].append(time.perf_counter() - t0)
+    print(f"{x.size:,} float32 bases in [0, 1], 1 thread, {POW_ROUNDS} interleaved rounds: ns per element, median (min)")
+    for e in exponents:
+        row = {name: times[name, float(e)] for name in loops}
+        cells = "  ".join(f"{name} {1e9 * statistics.median(t) / x.size:5.2f} ({1e9 * min(t) / x.size:5.2f})"
+                          for name, t in row.items())
+        ratio = statistics.median(a / b for a, b in zip(row["fastpow"], row["libm powf"]))
+        print(f"n = {float(e):5g}:  {cells}  fastpow / powf {ratio:.2f} (median per round)")
+    asm = fast_loop.inspect_asm(fast_loop.signatures[0])
+    packed = len(re.findall(r"vfmadd\w*p[sd]\s", asm))
+    scalar = len(re.findall(r"vfmadd\w*s[sd]\s", asm))
+    widths = {w: asm.count(f"%{w}mm") for w in ("x", "y", "z")}
+    print(f"fast loop machine code: {packed} packed and {scalar} scalar FMAs (the scalar ones: the remainder loop); "
+          f"registers used: xmm {widths['x']}, ymm {widths['y']}, zmm {widths['z']}")
+
+
 if __name__ == "__main__":
-    models_main() if "--models" in sys.argv[1:] else main()
+    if "--models" in sys.argv[1:]:
+        models_main()
+    elif "--pow" in sys.argv[1:]:
+        pow_main()
+    else:
+        main()

@@ -15,6 +15,11 @@ then (recursively), and :data:`prange` by ``numba.prange``; the kernel's own mod
 rebound to the dispatcher too. Python callers that imported the name elsewhere keep calling the
 :class:`LazyKernel`: one attribute test and call more (about a microsecond).
 
+:func:`intrinsic` defers ``numba.extending.intrinsic`` the same way (a :class:`LazyIntrinsic`,
+made into numba's intrinsic when the first kernel that calls it is compiled): the few operations
+numba's Python subset cannot state, such as reading a float's bits as an integer
+(:mod:`raylab.fastpow`); their typing functions import numba's types only when they run.
+
 A cached kernel (``cache=True``) is loaded from numba's disk cache without numba's typing and
 lowering registries (:class:`LoadingCache`): numba refreshes its target context before every
 cache load, which imports some 50 of its modules, scipy.linalg among them, and installs their
@@ -31,8 +36,8 @@ import threading
 import types
 import weakref
 
-__all__ = ["FORWARDED", "LazyKernel", "loaded_kernels", "loading_cache", "njit", "numba_module", "prange",
-           "when_numba_imported"]
+__all__ = ["FORWARDED", "LazyIntrinsic", "LazyKernel", "intrinsic", "loaded_kernels", "loading_cache", "njit",
+           "numba_module", "prange", "when_numba_imported"]
 
 _lock = threading.RLock()  # one thread makes a kernel's dispatcher (and numba's import)
 _hooks: list = []
@@ -179,6 +184,52 @@ class LazyKernel:
         return f"<LazyKernel {self.__module__}.{self.__qualname__}>"
 
 
+class LazyIntrinsic:
+    """``numba.extending.intrinsic(typer)``, made on first use (:attr:`intrinsic`): ``typer(typingctx,
+    *argument_types)`` returns ``(signature, codegen)`` as numba's intrinsics do. Only compiled
+    code calls it."""
+
+    def __init__(self, typer):
+        functools.update_wrapper(self, typer)
+        self.typer = typer
+        self._intrinsic = None
+
+    @property
+    def intrinsic(self):
+        """numba's intrinsic (made on first use)."""
+        if self._intrinsic is None:
+            numba_module()
+            with _lock:
+                if self._intrinsic is None:
+                    from numba.extending import intrinsic as make_intrinsic
+
+                    self._intrinsic = make_intrinsic(self.typer)
+        return self._intrinsic
+
+    def __call__(self, *args):
+        raise TypeError(f"{self.__name__} is a numba intrinsic: only compiled code calls it")
+
+    def __repr__(self):
+        return f"<LazyIntrinsic {self.__module__}.{self.__qualname__}>"
+
+
+def intrinsic(typer):
+    """``numba.extending.intrinsic``, deferred: ``@intrinsic`` over a typing function gives a
+    :class:`LazyIntrinsic`."""
+    return LazyIntrinsic(typer)
+
+
+def _compiled(value, numba):
+    """numba's object for a lazy one (a kernel's dispatcher, an intrinsic, ``numba.prange``), else None."""
+    if isinstance(value, LazyKernel):
+        return value.dispatcher
+    if isinstance(value, LazyIntrinsic):
+        return value.intrinsic
+    if value is _prange:
+        return numba.prange
+    return None
+
+
 def _names(code):
     """Global and attribute names of ``code`` and of the code objects nested in it."""
     names = set(code.co_names)
@@ -189,30 +240,28 @@ def _names(code):
 
 
 def _bind_references(func, numba) -> None:
-    """Replace the lazy kernels (and :data:`prange`) that ``func`` reads through its globals,
-    ``module.name`` attributes and closure cells by numba's objects, where numba will look."""
+    """Replace the lazy kernels and intrinsics (and :data:`prange`) that ``func`` reads through its
+    globals, ``module.name`` attributes and closure cells by numba's objects, where numba will look."""
     names = _names(func.__code__)
     namespace = func.__globals__
     for name in names:
         value = namespace.get(name)
-        if isinstance(value, LazyKernel):
-            namespace[name] = value.dispatcher
-        elif value is _prange:
-            namespace[name] = numba.prange
-        elif isinstance(value, types.ModuleType):
+        if isinstance(value, types.ModuleType):
             for attr in names:
-                member = getattr(value, attr, None)
-                if isinstance(member, LazyKernel):
-                    setattr(value, attr, member.dispatcher)
-                elif member is _prange:
-                    setattr(value, attr, numba.prange)
+                member = _compiled(getattr(value, attr, None), numba)
+                if member is not None:
+                    setattr(value, attr, member)
+        else:
+            compiled = _compiled(value, numba)
+            if compiled is not None:
+                namespace[name] = compiled
     for cell in func.__closure__ or ():
         try:
             value = cell.cell_contents
         except ValueError:  # an empty cell
             continue
-        if isinstance(value, LazyKernel):
-            cell.cell_contents = value.dispatcher
+        if isinstance(value, (LazyKernel, LazyIntrinsic)):
+            cell.cell_contents = _compiled(value, numba)
 
 
 def njit(*args, **options):

@@ -20,11 +20,17 @@ dtype rule                   :func:`float_dtype`, :func:`as_  (the caller's ``ze
 infinite vector = direction  :func:`limit_direction`          :func:`limit_scalar`
 dot product with that rule   :func:`dot_limited`              (plain sum of limited vectors)
 robust normalise             :func:`normalize`                :func:`normalize_scalar`
-``b ** e``, rounding clamp  :func:`pow_clamped`              :func:`pow_clamped_scalar`
+``b ** e``, rounding clamp  :func:`pow_clamped`              :func:`pow_clamped_scalar` (*)
 ``k·x`` with ``0·inf := 0``  :func:`term`                     :func:`term_scalar`
 ``np.maximum`` (keeps NaN)   ``np.maximum``                   :func:`maximum_scalar`
 ``cos`` of degrees, exact    :func:`cos_deg`                  (computed once per call)
 ===========================  ===============================  ============================
+
+(*) The one rule whose two executions differ beyond rounding order: the compiled float32
+power is :mod:`raylab.fastpow`'s (vectorisable, within 0.5 ulp + 1e-6 ulp of the exact power),
+numpy's ``np.power`` is numpy's own (float32: within about 1.2 ulp of it), so the two agree to
+about 2 ulp of float32, not bit for bit (issue 20 allows a stated, tested tolerance there);
+float64 takes libm's ``pow`` in both.
 
 Two normalisations, for two domains: :func:`unit` (``v / |v|``, zero rows stay zero) is the
 geometry's, for finite vectors whose squared length does not overflow; :func:`normalize`
@@ -36,8 +42,8 @@ if every constant is float32, so a kernel reads them from a parameter array of i
 The compiled loops' house rules (:data:`JIT`, :data:`JIT_PART`, :func:`check3`) are here too:
 each compiled twin runs the same formula as a numpy function that stays its statement and its
 test reference, element by element in the same order, without ``fastmath`` (no FMA
-contraction), so its outputs are bit for bit the numpy statement's. What keeps the loops fast:
-the three components are unrolled by hand; branches are selects (``a if c else b``) and a
+contraction), so its outputs are bit for bit the numpy statement's (the float32 power (*)
+aside). What keeps the loops fast: the three components are unrolled by hand; branches are selects (``a if c else b``) and a
 running maximum is ``m = a if a > m else m`` (NaN skipped as by ``if a > m``); invariants are
 hoisted (one shared origin, one sub-pixel offset per row get their own loop instead of a
 runtime step or a modulo); ``(n, 3)`` arrays are checked to have 3 columns before the loop
@@ -51,6 +57,7 @@ import math
 
 import numpy as np
 
+from raylab.fastpow import pow_scalar
 from raylab.jit import njit
 
 __all__ = [
@@ -323,21 +330,21 @@ def pow_clamped(base: np.ndarray, exponent: np.ndarray) -> np.ndarray:
         return np.power(np.where(rounded_unit, base.dtype.type(1), base), exponent)
 
 
-@njit(**JIT_PART)
+@njit(inline="always", **JIT_PART)  # numba inlines it: LLVM's inliner refuses its size, and a call stays scalar
 def pow_clamped_scalar(base, exponent, zero, one):
     """:func:`pow_clamped` of one base: ``1`` for a base in ``(1, 1 + 8 ε]``, else ``base ** exponent``
-    (NaN propagates), C's pow.
+    by :func:`raylab.fastpow.pow_scalar` (float32: the vectorisable power, within 0.5 ulp + 1e-6
+    ulp of the exact power, not numpy's bits; float64: libm's ``pow``), C's conventions
+    (``x ** 0 = 1`` for every ``x``, NaN included; NaN propagates).
 
-    ``x ** 0 = 1`` for every ``x`` (NaN included) in C and numpy: that case skips the libm call
-    (exponent 0 is the default of GL's spot exponent and shininess). ε is the machine epsilon of
-    ``one``'s dtype, computed in it (``|3 (4/3 − 1) − 1|``, exact in binary IEEE formats; LLVM folds it).
+    No branch: the clamp is a select and the power plain arithmetic in float32, so a loop of
+    them vectorises. ε is the machine epsilon of ``one``'s dtype, computed in it
+    (``|3 (4/3 − 1) − 1|``, exact in binary IEEE formats; loop invariant).
     """
-    if exponent == zero:
-        return one
     three = one + one + one
     eight = three + three + one + one  # UNIT_ROUNDING_EPS, in one's dtype
     limit = one + eight * abs(((one + three) / three - one) * three - one)
-    return (one if (base > one and base <= limit) else base) ** exponent
+    return pow_scalar(one if (base > one and base <= limit) else base, exponent, zero, one)
 
 
 # --------------------------------------------------------------------------- 0·inf := 0

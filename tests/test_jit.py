@@ -6,6 +6,7 @@ import types
 
 import numba
 import numpy as np
+import pytest
 
 from raylab import jit
 
@@ -94,3 +95,31 @@ def test_a_made_kernel_replaces_its_module_global_and_the_lazy_one_still_calls_i
     made = globals()["_made_by_the_next_test"]
     assert isinstance(made, numba.core.registry.CPUDispatcher)  # callers in this module: no detour
     assert lazy.dispatcher is made and lazy(2.0) == made(2.0) == 2.5
+
+
+@jit.intrinsic
+def _float_bits(typingctx, x):
+    """The bits of a float64 as an int64."""
+    from llvmlite import ir
+    from numba.core import types as nbtypes
+
+    def codegen(context, builder, signature, args):
+        return builder.bitcast(args[0], ir.IntType(64))
+
+    return nbtypes.int64(nbtypes.float64), codegen
+
+
+@jit.njit
+def _exponent_field(x):
+    return (_float_bits(x) >> 52) & 0x7FF
+
+
+def test_a_lazy_intrinsic_is_made_for_the_kernel_that_calls_it_and_refuses_python_calls():
+    lazy = globals()["_float_bits"]
+    assert isinstance(lazy, jit.LazyIntrinsic) and lazy._intrinsic is None
+    # IEEE 754 binary64: 1.0 is 0x3FF0000000000000, 2^-1074 has exponent field 0, 2^1000 has 1023 + 1000
+    assert _exponent_field(1.0) == 0x3FF and _exponent_field(5e-324) == 0 and _exponent_field(2.0**1000) == 2023
+    assert _exponent_field(-0.75) == 0x3FE  # the sign bit is not part of the field
+    assert globals()["_float_bits"] is lazy.intrinsic  # bound where the kernel's compilation looked
+    with pytest.raises(TypeError, match="only compiled code calls it"):
+        lazy(1.0)

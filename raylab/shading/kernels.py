@@ -8,8 +8,9 @@ order and the dtype of the numpy statements, so the renderer does not pay numpy'
 temporaries. Points go in blocks of ``_BLOCK`` (structure of arrays, in cache) through three
 passes per light: geometry (``wi``, attenuation, the spot cosine, ``N·L``, the specular lobe's
 cosine: no ``pow``, so LLVM vectorises it, and SIMD division and square root round exactly as
-the scalar ones), the powers (the spot and the specular value, ``pow`` only where its value is
-used), and the terms. The passes reach each model through the registry's generated
+the scalar ones), the powers (the spot and the specular value: in float32 :mod:`raylab.fastpow`'s
+power, plain arithmetic, computed at every point and selected where it is used, so this pass
+vectorises too; in float64 libm's ``pow``, only where its value is used), and the terms. The passes reach each model through the registry's generated
 dispatchers (``code`` -> the model's function), with the OpenGL defaults (code 0 of every
 family) specialised. ``lighting_compiled`` runs every light of an object in one call;
 ``light_terms_compiled`` one light, blocks in parallel. Everything that does not depend on the
@@ -20,6 +21,13 @@ model's normalisation factor, by the numpy functions themselves, once per light 
 :func:`~raylab.shading.opengl.light_terms` on random inputs and on every edge case;
 ``tests/shading/test_model_registry.py`` checks every registered model alone. Measured
 figures: ``benchmarks/README.md`` (``bench_shading.py``).
+
+Tolerance against the numpy statement: bit for bit but for the power. float32: the kernels'
+power is within 0.5 ulp + 1e-6 ulp of the exact one (``tests/test_fastpow.py``), numpy's float32
+``power`` within about 1.1 ulp, so a model's value agrees to 1 ulp (4 ulp for the normalised
+lobes, whose factors multiply it; ``tests/shading/test_model_registry.py``) and the light terms
+to relative 1e-5 (``tests/shading/test_shading_kernels.py``); float64: libm's ``pow`` against
+numpy's, 1 ulp, relative 1e-12 for the terms.
 
 Edge-case semantics are the house numerics' (:mod:`raylab.numerics`): the kernel applies the
 limit direction once to the vectors that can be infinite (``n``, ``wo``, Phong's ``R``); the
@@ -41,6 +49,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from raylab.fastpow import vectorised
 from raylab.jit import njit, numba_module, prange
 from raylab.numerics import JIT, float_dtype, limit_scalar, maximum_scalar, normalize_scalar
 from raylab.numerics import JIT_PART, term_scalar
@@ -143,9 +152,13 @@ def _pass_geometry(px, py, pz, nx, ny, nz, vx, vy, vz, prm, directional, has_spe
 
 @njit(**JIT_PART)
 def _pass_powers(prm, spec_code, spot_code, not_a_spot, w_att, w_gamma, w_cos_i, w_lobe, w_spec):
-    """Pass 2: the spot factor and the specular value, only where their value is used.
+    """Pass 2: the spot factor and the specular value, used only where the lobe is lit and
+    ``att·spot != 0``.
 
-    Leaves ``scale = att·spot`` in ``w_att`` and ``f_spec`` in ``w_spec``.
+    Leaves ``scale = att·spot`` in ``w_att`` and ``f_spec`` in ``w_spec``. In float32 the power
+    is plain arithmetic (:mod:`raylab.fastpow`): it is computed at every point and its value
+    selected, so the loop has no branch and LLVM vectorises it; in float64 (libm's ``pow``) it
+    is computed only where its value is used.
     """
     zero = prm[_ZERO]
     one = prm[_ONE]
@@ -153,14 +166,16 @@ def _pass_powers(prm, spec_code, spot_code, not_a_spot, w_att, w_gamma, w_cos_i,
     cos_cutoff = prm[_COS_CUTOFF]
     shininess = prm[_SHININESS]
     factor = prm[_SPECULAR_FACTOR]
+    everywhere = vectorised(one)
     for i in range(w_att.shape[0]):
         spot = _spot(spot_code, w_gamma[i], exponent, cos_cutoff, not_a_spot, zero, one)
         scale = term_scalar(w_att[i], spot, zero)
         w_att[i] = scale
+        used = w_lobe[i] & (scale != zero)  # scale = 0: every term is 0, NaN included (term)
         f_spec = zero
-        if w_lobe[i] and scale != zero:  # scale = 0: every term is 0, NaN included (term)
+        if everywhere or used:
             f_spec = _specular_value(spec_code, w_spec[i], w_cos_i[i], shininess, factor, zero, one)
-        w_spec[i] = f_spec
+        w_spec[i] = f_spec if used else zero
 
 
 @njit(**JIT_PART)
@@ -212,8 +227,13 @@ def _light_block(soa, k, prm, flags, spec_code, att_code, spot_code, work, lit, 
         _pass_geometry(soa[0, :k], soa[1, :k], soa[2, :k], soa[3, :k], soa[4, :k], soa[5, :k], soa[6, :k],
                        soa[7, :k], soa[8, :k], prm, directional, has_specular, spec_code, att_code,
                        work[0, :k], work[1, :k], work[2, :k], lit[0, :k], work[3, :k])
-    _pass_powers(prm, spec_code, spot_code, spot180 == 1, work[0, :k], work[1, :k], work[2, :k], lit[0, :k],
-                 work[3, :k])
+    if spec_code == 0 and spot_code == 0 and spot180 == 1:  # the OpenGL defaults, constant: one model each,
+        _pass_powers(prm, 0, 0, True, work[0, :k], work[1, :k], work[2, :k], lit[0, :k], work[3, :k])  # no spot
+    elif spec_code == 0 and spot_code == 0:
+        _pass_powers(prm, 0, 0, False, work[0, :k], work[1, :k], work[2, :k], lit[0, :k], work[3, :k])
+    else:
+        _pass_powers(prm, spec_code, spot_code, spot180 == 1, work[0, :k], work[1, :k], work[2, :k], lit[0, :k],
+                     work[3, :k])
     _pass_terms(prm, work[0, :k], work[2, :k], work[3, :k], terms[0, :k], terms[1, :k], terms[2, :k], terms[3, :k],
                 terms[4, :k], terms[5, :k])
 
@@ -488,9 +508,9 @@ def light_terms_compiled(
     -----
     The formulas, clamps and edge cases are those of ``light_terms`` (see its Notes and
     :mod:`raylab.shading.models`), evaluated in the same order, so the results agree to
-    rounding (float64: relative 1e-12; float32: relative 1e-5, the libm ``pow`` being the
-    only operation not correctly rounded); the test suite checks it on random inputs and
-    on every edge case. Inputs are read only; they may share memory. Batches of fewer than
+    rounding (float64: relative 1e-12; float32: relative 1e-5, the power being the only
+    operation whose two executions round differently: :mod:`raylab.fastpow`'s here, numpy's
+    own there); the test suite checks it on random inputs and on every edge case. Inputs are read only; they may share memory. Batches of fewer than
     16,384 points run on one thread (the thread pool's wake-up costs more); larger ones on
     ``numba.get_num_threads()`` threads.
 

@@ -32,7 +32,7 @@ numba's on-disk cache (``cache=True``) keys a compiled function on its own file'
 its bytecode and its closure variables, *not* on the functions it calls: a kernel cached in
 ``kernels.py`` would keep running a model's old code after that model's file changed. So the
 kernels that are called from Python are built by a factory with :data:`FINGERPRINT` (a hash of
-the source of every model module and of :mod:`raylab.numerics`) as a closure variable: editing
+the source of every model module, of :mod:`raylab.numerics` and of :mod:`raylab.fastpow`) as a closure variable: editing
 any model changes the key and recompiles them once; otherwise a fresh process loads them from
 the cache as before. The dispatchers and scalar helpers are not cached themselves (they are only
 ever compiled inside a kernel).
@@ -51,7 +51,7 @@ from pathlib import Path
 import numpy as np
 
 from raylab.jit import njit
-from raylab import numerics
+from raylab import fastpow, numerics
 from raylab.numerics import JIT_PART, pow_clamped, pow_clamped_scalar
 
 __all__ = [
@@ -336,9 +336,9 @@ class Family:
 
 def fingerprint(*families: Family) -> int:
     """A 63-bit hash of the source of every module defining a model of ``families``, of
-    :mod:`raylab.numerics` and of this
-    module: the closure variable of the cached kernels."""
-    files = {Path(numerics.__file__), Path(__file__)}
+    :mod:`raylab.numerics`, of :mod:`raylab.fastpow` and of this module: the closure variable of
+    the cached kernels."""
+    files = {Path(numerics.__file__), Path(fastpow.__file__), Path(__file__)}
     for family in families:
         files.update(family.sources())
     h = hashlib.sha256()

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from raylab.fastpow import vectorised
 from raylab.jit import njit
 from raylab.numerics import as_dtype, cos_deg, dot_limited, float_dtype, maximum_scalar, normalize
 from raylab.numerics import pow_clamped, pow_clamped_scalar
@@ -45,12 +46,14 @@ def opengl_factor(cos_gamma, exponent, cos_cutoff, not_a_spot):
 
 @njit(**SCALAR_JIT)
 def opengl_scalar(cos_gamma, exponent, cos_cutoff, not_a_spot, zero, one):
-    """:func:`opengl_factor` at one point."""
-    if not_a_spot:
-        return one
-    if cos_gamma >= cos_cutoff:
-        return pow_clamped_scalar(maximum_scalar(cos_gamma, zero), exponent, zero, one)
-    return zero
+    """:func:`opengl_factor` at one point. The power is computed at every point and selected where
+    it is plain arithmetic (float32, :func:`raylab.fastpow.vectorised`: no branch), only inside
+    the cone where it is libm's (float64)."""
+    inside = cos_gamma >= cos_cutoff
+    value = zero
+    if vectorised(one) or inside:
+        value = pow_clamped_scalar(maximum_scalar(cos_gamma, zero), exponent, zero, one)
+    return one if not_a_spot else (value if inside else zero)
 
 
 def cone_factor(cos_gamma, exponent, cos_cutoff, not_a_spot=False):
@@ -63,10 +66,12 @@ def cone_factor(cos_gamma, exponent, cos_cutoff, not_a_spot=False):
 
 @njit(**SCALAR_JIT)
 def cone_scalar(cos_gamma, exponent, cos_cutoff, not_a_spot, zero, one):
-    """:func:`cone_factor` at one point (a 180° cone is still a cone)."""
-    if cos_gamma > cos_cutoff:
-        return pow_clamped_scalar(maximum_scalar(cos_gamma, zero), exponent, zero, one)
-    return zero
+    """:func:`cone_factor` at one point (a 180° cone is still a cone; the power as in :func:`opengl_scalar`)."""
+    inside = cos_gamma > cos_cutoff
+    value = zero
+    if vectorised(one) or inside:
+        value = pow_clamped_scalar(maximum_scalar(cos_gamma, zero), exponent, zero, one)
+    return value if inside else zero
 
 
 def spot_opengl(wl, spot_direction, exponent=0.0, cutoff_deg=180.0):

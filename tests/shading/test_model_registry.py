@@ -12,12 +12,16 @@ Tolerance, per kernel (:data:`ULPS`), NaN and inf always at the same places:
 - attenuation, float32 and float64: **bit for bit** (no ``pow``; every operation is correctly
   rounded and done in the statement's order);
 - specular and spot, float32 and float64: **1 ulp** where a power is taken, bit for bit
-  elsewhere (NaN, inf, zeros, the masks): numba calls libm's ``pow`` / ``powf``, while numpy's
-  ``power`` loops are numpy's own (in float32 they differ from ``powf`` by an ulp on about a
-  fifth of random bases); **4 ulp** for the normalised lobes, whose factor and ``N·L``
+  elsewhere (NaN, inf, zeros, the masks). float32: the kernels take :mod:`raylab.fastpow`'s
+  power (within 0.5 ulp + 1e-6 ulp of the exact power, tests/test_fastpow.py) and numpy's
+  ``power`` is numpy's own SIMD loop (up to 1.14 ulp from the exact power, measured on 1M
+  random bases at n = 1e4; within 1 ulp of fastpow on these inputs); float64: libm's ``pow``
+  against numpy's loop. **4 ulp** for the normalised lobes, whose factor and ``N·L``
   multiply the power (each product rounds the power's 1-ulp difference again), plus 4 ulp of
   the power where it is subnormal (``factor · 4 · smallest subnormal``: a power of 1e-41 has
-  few significant bits, which the factor, up to 1.6e3 at n = 1e4, scales up).
+  few significant bits, which the factor, up to 1.6e3 at n = 1e4, scales up). And in float32
+  the compiled powers are fastpow's bit for bit (:func:`test_the_compiled_float32_powers_are_fastpow_bit_for_bit`):
+  every compiled path runs the one statement.
 - the microfacet lobe (``ggx``) and the diffuse models: **bit for bit** (no ``pow``: square
   roots, divisions and products, each correctly rounded, in the statement's order), GGX over
   four materials (a dielectric with the roughness of the exponent, an index below 1, a metal, a
@@ -32,13 +36,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from raylab import config, numerics
+from raylab import config, fastpow, numerics
 from raylab.shading import models
 from raylab.shading.attenuation import ATTENUATION
 from raylab.shading.diffuse import DIFFUSE
 from raylab.shading.kernels import light_terms_compiled
 from raylab.shading.opengl import GLLight, GLMaterial
 from raylab.shading.specular import SPECULAR
+from raylab.shading.specular.blinn_phong import half_vector_cosine
 from raylab.shading.spot import SPOT
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -207,6 +212,44 @@ def test_specular_statement_and_kernel_agree(name, dtype):
                 atol = ulps * float(model.factor(np.asarray(shininess, dtype))) * np.finfo(dtype).smallest_subnormal
             for c in range(3):
                 _same(direct[:, c], expected, ulps, atol)
+
+
+def test_the_compiled_float32_powers_are_fastpow_bit_for_bit():
+    """Blinn-Phong's value and OpenGL's spot factor from the kernel equal
+    ``fastpow.pow_float32`` of the numpy statement's own cosines (clamped by the house rule)
+    bit for bit: the kernels call that one power, nothing else."""
+    dtype = np.float32
+    rng = np.random.default_rng(17)
+    count = 3000
+    points = _points_around_the_light(rng, count, dtype)[10:]
+    ns = _directions(rng, count, dtype)[10:]
+    wo = _directions(np.random.default_rng(18), count, dtype)[10:]
+    wi, _ = _wi(points)
+    ns[:200] = wi[:200]  # normal incidence: cosines of 1 and an ulp or two above
+    wo[:200] = wi[:200]
+    limit = dtype(1 + numerics.UNIT_ROUNDING_EPS * np.finfo(dtype).eps)
+    clamp = lambda c: np.where((c > 1) & (c <= limit), dtype(1), c)  # noqa: E731 - numerics.pow_clamped's rule
+    for shininess in (0.0, 7.5, 128.0, 1e4):
+        material = GLMaterial(**{**BLACK, "specular": WHITE}, shininess=shininess)
+        _, direct = light_terms_compiled(points, ns, wo, GLLight(**{**ORIGIN_LIGHT, "specular": WHITE}), material,
+                                         attenuation_method="none")
+        cos_i = numerics.dot(ns, wi)  # the kernel's order: x + y + z
+        defined, c = half_vector_cosine(ns, wi, wo, cos_i)
+        lit = defined & (cos_i > 0)
+        assert np.count_nonzero(lit) > count // 3 and np.count_nonzero(c[lit] > 1) > 0
+        expected = np.where(lit, fastpow.pow_float32_array(clamp(c), shininess), dtype(0))
+        np.testing.assert_array_equal(direct[:, 1], expected)
+    for exponent in (2.0, 37.5, 128.0):
+        light = GLLight(**{**ORIGIN_LIGHT, "ambient": WHITE}, spot_direction=(1, -1, -2), spot_exponent=exponent,
+                        spot_cutoff_deg=60.0)
+        amb, _ = light_terms_compiled(points, ns, ns[0], light, GLMaterial(**{**BLACK, "ambient": WHITE}),
+                                      attenuation_method="none")
+        constants = light.constants(dtype)
+        cos_gamma = numerics.dot(-wi, constants.axis)
+        inside = cos_gamma >= constants.cos_cutoff
+        assert 0 < np.count_nonzero(inside) < count
+        expected = np.where(inside, fastpow.pow_float32_array(clamp(np.maximum(cos_gamma, 0)), exponent), dtype(0))
+        np.testing.assert_array_equal(amb[:, 0], expected)
 
 
 @pytest.mark.parametrize("dtype", DTYPES)

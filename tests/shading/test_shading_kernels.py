@@ -18,6 +18,9 @@ from raylab.shading.kernels import _light_terms_kernel, light_terms_compiled
 from raylab.shading.models import ATTENUATION_METHODS, SPECULAR_METHODS, SPOT_METHODS
 from raylab.shading.opengl import GLLight, GLMaterial, light_terms
 
+#: The light terms' tolerance against light_terms: float32's covers the power (raylab.fastpow's
+#: here, within 0.5 ulp + 1e-6 ulp of the exact one; numpy's own float32 power there, within about
+#: 1.1 ulp) rounded again by the products of the terms; float64's libm pow against numpy's.
 TOL = {np.float64: dict(rtol=1e-12, atol=1e-14), np.float32: dict(rtol=1e-5, atol=1e-6)}
 COMBOS = list(itertools.product(SPECULAR_METHODS, ATTENUATION_METHODS, SPOT_METHODS))
 LIGHT_AT = (0.5, -0.25, 1.0)  # exact in float32
