@@ -164,8 +164,15 @@ def _render_command(args) -> int:
     stats = dict(result.stats, scene=str(args.scene))
     if overrides:
         stats["overrides"] = json_safe({o.key: o.value for o in overrides})
-    # every file encoded before the first is written: an encoding error leaves nothing behind
-    encoded = (png_bytes(result.image), npy_bytes(result.image), exr_bytes(result.image), json_bytes(stats))
+    # every file encoded before the first is written: an encoding error leaves nothing behind. The
+    # PNG on a second thread (Pillow's zlib releases the GIL) while the others encode here; its
+    # error, if any, is raised here by result()
+    from concurrent.futures import ThreadPoolExecutor
+
+    with ThreadPoolExecutor(max_workers=1, thread_name_prefix="raylab-png") as pool:
+        png = pool.submit(png_bytes, result.image)
+        encoded = (npy_bytes(result.image), exr_bytes(result.image), json_bytes(stats))
+        encoded = (png.result(),) + encoded
     for path in outputs:  # checked again: the render took a while
         _check_output_file(path, f"-o {out}")
     for path, data in zip(outputs, encoded):

@@ -36,8 +36,8 @@ import threading
 import types
 import weakref
 
-__all__ = ["FORWARDED", "LazyIntrinsic", "LazyKernel", "intrinsic", "loaded_kernels", "loading_cache", "njit",
-           "numba_module", "prange", "when_numba_imported"]
+__all__ = ["FORWARDED", "LazyIntrinsic", "LazyKernel", "intrinsic", "loaded_kernels", "njit", "numba_module", "prange",
+           "when_numba_imported"]
 
 _lock = threading.RLock()  # one thread makes a kernel's dispatcher (and numba's import)
 _hooks: list = []
@@ -104,12 +104,6 @@ def _make_loading_cache():
                 return self._load_overload(sig, target_context)
 
     return LoadingCache
-
-
-def loading_cache():
-    """The class of the caches raylab's cached kernels load with (:class:`LoadingCache`, made when
-    numba is imported; None before, or when this numba's cache cannot be loaded that way)."""
-    return _loading_cache
 
 
 def loaded_kernels() -> dict[str, int]:

@@ -300,6 +300,34 @@ def test_render_writes_the_linear_exr_beside_the_npy(tmp_path, capsys):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out.exr", "out.json", "out.npy", "out.png", "scene.toml"]
 
 
+def test_render_writes_the_png_of_its_npy_encoded_on_the_second_thread(tmp_path, capsys):
+    """The PNG (encoded on a thread of its own while the NPY, EXR and JSON encode) holds
+    encode_srgb8 of the very image in the .npy."""
+    from PIL import Image
+
+    from raylab.output import encode_srgb8
+
+    out = tmp_path / "out.png"
+    code, err, _ = _render(capsys, _scene(tmp_path), out)
+    assert code == 0, err
+    with Image.open(out) as png:
+        np.testing.assert_array_equal(np.asarray(png.convert("RGB")), encode_srgb8(np.load(out.with_suffix(".npy"))))
+
+
+def test_a_png_encoding_error_on_its_thread_reaches_the_caller_and_nothing_is_written(tmp_path, capsys, monkeypatch):
+    import raylab.output
+
+    def broken(image):
+        raise MemoryError("no room for the PNG")
+
+    monkeypatch.setattr(raylab.output, "png_bytes", broken)
+    out = tmp_path / "out.png"
+    with pytest.raises(MemoryError, match="no room for the PNG"):  # a bug, not bad input: it keeps its traceback
+        cli.main(["render", str(_scene(tmp_path)), "-o", str(out)])
+    assert not [p for p in _outputs(out) if p.exists()]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["scene.toml"]
+
+
 # ----------------------------------------------------------------------------- output paths
 
 
