@@ -24,7 +24,8 @@ the rounds; the ratio is raylab / Mitsuba). A hit-mask check counts the pixels w
 renderer sees geometry and the other the background (Mitsuba's ``depth`` AOV at the pixel centres,
 as raylab's one-sample rays, against raylab's ``object_id``). ``--fresh N``: N alternated fresh processes each, ``raylab render`` of the scene
 at 512x512 against a script that imports Mitsuba, loads the scene and renders its first frame;
-``--compare TREE,...`` adds ``raylab render`` of other checkouts (e.g. ``/work/main``) to each
+raylab's own script of the same steps (import, scene, first frame into numpy, no file
+written) is timed beside them. ``--compare TREE,...`` adds ``raylab render`` of other checkouts (e.g. ``/work/main``) to each
 round, alternated with the others; ``--fresh-only`` skips the in-process part. A fresh process
 imports raylab's modules from their bytecode caches where Python may write them (it compiles the
 sources otherwise, in every process: ``PYTHONDONTWRITEBYTECODE``); ``--bytecode`` lets the
@@ -206,6 +207,18 @@ dr.set_thread_count(2)
 image = np.asarray(mi.render(load(mi, json.load(open(sys.argv[1]))), spp=1, seed=0))
 """
 
+#: raylab's counterpart of :data:`FRESH_MITSUBA`: import, scene file, first frame into numpy, no
+#: file written; the process ends as ``raylab render``'s does (``os._exit``, no LLVM tear-down).
+FRESH_RAYLAB_SCRIPT = """
+import os, sys
+from raylab.config import load_scene
+from raylab.render import render
+from raylab.runtime import keep_freed_memory
+keep_freed_memory()
+image = render(load_scene(sys.argv[1]).with_render(threads=2)).image
+os._exit(0)
+"""
+
 
 def fresh_processes(count, compare=(), bytecode=False):
     """Medians of ``count`` alternated fresh processes (after one round that warms the file and
@@ -222,12 +235,13 @@ def fresh_processes(count, compare=(), bytecode=False):
         env.setdefault("DRJIT_LIBLLVM_PATH", str(LLVM19))
     warm_env = {k: v for k, v in env.items() if not (bytecode and k == "PYTHONDONTWRITEBYTECODE")}
     trees = {"raylab": ROOT} | {str(Path(tree).resolve()): Path(tree).resolve() for tree in compare}
-    seconds = {name: [] for name in (*trees, "mitsuba")}
+    seconds = {name: [] for name in (*trees, "raylab_script", "mitsuba")}
     with tempfile.TemporaryDirectory() as folder:
         doc = Path(folder) / "scene.json"
         doc.write_text(json.dumps(mitsuba_scene_dict(load_scene(SCENE), folder, INTEGRATORS["direct_e2_b0"])))
         commands = {name: ([sys.executable, "-m", "raylab.cli", "render", str(SCENE), "--threads", "2", "-o",
                             str(Path(folder) / f"raylab{k}.png")], tree) for k, (name, tree) in enumerate(trees.items())}
+        commands["raylab_script"] = ([sys.executable, "-c", FRESH_RAYLAB_SCRIPT, str(SCENE)], ROOT)
         commands["mitsuba"] = ([sys.executable, "-c", FRESH_MITSUBA.replace("{variant!r}", repr(VARIANT)), str(doc)], ROOT)
         for round_ in range(count + 1):
             round_env = warm_env if round_ == 0 else env
@@ -243,6 +257,9 @@ def fresh_processes(count, compare=(), bytecode=False):
             "raylab_range_s": [min(timed["raylab"]), max(timed["raylab"])],
             "mitsuba_range_s": [min(timed["mitsuba"]), max(timed["mitsuba"])],
             "paired_ratio_to_mitsuba": statistics.median(a / b for a, b in zip(timed["raylab"], timed["mitsuba"])),
+            "raylab_script_process_s": statistics.median(timed["raylab_script"]),
+            "raylab_script_paired_ratio_to_mitsuba": statistics.median(
+                a / b for a, b in zip(timed["raylab_script"], timed["mitsuba"])),
             "compare": [{"tree": name, "render_process_s": statistics.median(timed[name]),
                          "range_s": [min(timed[name]), max(timed[name])],
                          "paired_ratio_this_to_it": statistics.median(a / b for a, b in zip(timed["raylab"], timed[name]))}
@@ -274,6 +291,8 @@ def main(argv=None) -> int:
         print(f"fresh process, 512²: raylab render {f['raylab_render_process_s']:.3f} s, Mitsuba "
               f"{f['mitsuba_process_s']:.3f} s: {f['ratio']:.2f}x (medians of {f['processes']} each; paired "
               f"{f['paired_ratio_to_mitsuba']:.2f}), load average {f['load_average'][0]:.1f}")
+        print(f"  raylab's script (scene into numpy, no file written, as Mitsuba's): "
+              f"{f['raylab_script_process_s']:.3f} s, paired {f['raylab_script_paired_ratio_to_mitsuba']:.2f}x Mitsuba")
         for c in f["compare"]:
             print(f"  {c['tree']}: raylab render {c['render_process_s']:.3f} s; this tree / it, paired: "
                   f"{c['paired_ratio_this_to_it']:.2f} (median)")

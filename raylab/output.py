@@ -34,6 +34,7 @@ __all__ = [
     "write_png",
     "write_text",
     "PNG_COMPRESS_LEVEL",
+    "SRGB_BLOCK",
 ]
 
 
@@ -104,6 +105,12 @@ def write_npy(path, array) -> Path:
     return write_bytes(path, npy_bytes(array))
 
 
+#: Values :func:`encode_srgb8` encodes at a time: a block's float64 temporaries stay in the CPU's
+#: cache and reuse one allocation, where whole-image temporaries are mostly page faults in a
+#: fresh process (benchmarks/README.md, "Cold start, second pass").
+SRGB_BLOCK = 1 << 14
+
+
 def encode_srgb8(linear) -> np.ndarray:
     """Linear RGB (H, W, 3) -> sRGB-encoded uint8, clipping to [0, 1] first.
 
@@ -114,9 +121,19 @@ def encode_srgb8(linear) -> np.ndarray:
     here because importing colour-science (it imports matplotlib) took most of a fresh
     ``raylab render`` process (benchmarks/README.md, "Cold start"). NaN becomes 0. Each value
     takes the same operations as ``np.where(x <= 0.0031308, 12.92 x, 1.055 x^(1/2.4) - 0.055)``,
-    in place on one float64 copy rather than a temporary per step (two thirds of the time:
-    benchmarks/README.md, "Cold start, second pass").
+    in place on a float64 copy of :data:`SRGB_BLOCK` values at a time rather than a temporary
+    of the whole image per step (benchmarks/README.md, "Cold start, second pass").
     """
+    values = np.asarray(linear)
+    flat = values.reshape(-1)
+    out = np.empty(flat.shape, dtype=np.uint8)
+    for start in range(0, flat.size, SRGB_BLOCK):
+        out[start:start + SRGB_BLOCK] = _encode_srgb8_block(flat[start:start + SRGB_BLOCK])
+    return out.reshape(values.shape)
+
+
+def _encode_srgb8_block(linear) -> np.ndarray:
+    """:func:`encode_srgb8` of a 1-d block of values."""
     x = np.array(linear, dtype=np.float64)  # a copy: the steps below work in place
     np.nan_to_num(x, copy=False, nan=0.0)
     np.clip(x, 0.0, 1.0, out=x)

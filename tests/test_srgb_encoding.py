@@ -65,3 +65,20 @@ def test_png_bytes_hold_the_encoded_pixels_at_the_stated_zlib_level():
     flevel = data[at + 5] >> 6  # the zlib header's second byte, after the chunk type
     band = 0 if PNG_COMPRESS_LEVEL < 2 else 1 if PNG_COMPRESS_LEVEL < 6 else 2 if PNG_COMPRESS_LEVEL == 6 else 3
     assert flevel == band
+
+
+def test_encode_srgb8_gives_the_same_codes_whatever_its_block_size(monkeypatch):
+    """Blocks of 7 values (not a multiple of 3, nor of any row) against one block of everything,
+    on shapes 0-d to 3-d and a non-contiguous view: the same codes, the input's shape."""
+    import raylab.output
+
+    rng = np.random.default_rng(11)
+    image = np.concatenate([rng.random((9, 5, 3)) * 1.2 - 0.1, np.full((1, 5, 3), np.nan)]).astype(np.float32)
+    cases = [image, image.transpose(1, 0, 2), image[::2, ::-1], image[0, 0, 0], image.reshape(-1)[:10]]
+    monkeypatch.setattr(raylab.output, "SRGB_BLOCK", 10**9)
+    whole = [encode_srgb8(case) for case in cases]
+    monkeypatch.setattr(raylab.output, "SRGB_BLOCK", 7)
+    for case, want in zip(cases, whole):
+        got = encode_srgb8(case)
+        assert got.shape == np.shape(case) and got.dtype == np.uint8
+        np.testing.assert_array_equal(got, want)
