@@ -27,10 +27,13 @@ The arithmetic is the unfused path's, operation for operation (the same normals,
 points rounded to the shading dtype, the same light passes in the same order, the same rays
 rounded to float32, occlusion a yes/no answer that does not depend on a ray's packet mates, the
 same sum): the image and the counters are identical, bit for bit (tested on every benchmark
-scene and reference render). The refinement of the hits (``raylab.trace.hits.refine``) is not
-fused: the tracer returns refined hits, which the depth, the object ids, the background and the
-other shading modes read too. Stage times: a fused band's shadow rays are timed in ``shading``
-(one call does both).
+scene and reference render). Where the fused call shades every hit of a band
+(:func:`takes_raw_hits`: every object Phong, ...), the refinement joins it too: the band asks the
+tracer for Embree's answers unrefined (``Tracer.intersect(refined=False)``; the depth, object
+ids and background read only those) and the call refines each block's hits itself
+(:func:`raylab.trace.hits.hit_point`, the statement ``refine`` runs), so no refined hit record
+exists either. Stage times: a fused band's shadow rays and refinement are timed in ``shading``
+(one call does them all).
 
 What it covers (:func:`covers`, decided once per frame by :class:`raylab.render.frame.Frame`):
 the ``packets`` backend, compiled kernels, positional lights, opaque scenes (no transparent
@@ -56,10 +59,10 @@ from raylab.shading.kernels import LightingGroup
 from raylab.trace import OFFSET_GAMMA
 from raylab.trace import hits as trace_hits
 from raylab.trace import packets
-from raylab.trace.hits import phong_normal
+from raylab.trace.hits import hit_point, phong_normal
 
 __all__ = ["BLOCK", "FINGERPRINT", "SHADING", "FusedLights", "FusedShading", "covers", "covers_shading", "fused_lights",
-           "fused_shading", "shade_fused", "shadowed_colour_fused"]
+           "fused_shading", "shade_fused", "shadowed_colour_fused", "takes_raw_hits"]
 
 #: Hits per block: each light's visibility of a block stays in the L1 cache between the casts
 #: and the sum.
@@ -240,16 +243,20 @@ def _cached_kernels(fingerprint):
         return True
 
     @njit(**JIT)
-    def shade_kernel(fn, scene, flags, scratch, null_origin, rows, points, ng, error, face, u, v, geom, directions,
-                     two_side, vertex_normals, faces, face_normals, wo, wo_step, wo_from_rays, prms, light_flags, codes,
-                     signs, bases, zero_one, light_position, light_short, light_shadows, gamma, soa, rays, work, lit_scratch,
-                     terms, out, tested, visible):
+    def shade_kernel(fn, scene, flags, scratch, null_origin, rows, raw, points, ng, error, face, u, v, prim, raw_u,
+                     raw_v, geom, directions, two_side, face_offset, vertices, face_extent, vertex_normals, faces,
+                     face_normals, wo, wo_step, wo_from_rays, prms, light_flags, codes, signs, bases, zero_one,
+                     light_position, light_short, light_shadows, gamma, soa, rays, work, lit_scratch, terms, out, tested,
+                     visible):
         """The Phong hits ``rows`` lit, shadowed and summed into ``out[rows[i]]``, block by block:
-        per run of hits of one object side (at most ``kernels.SOA_BLOCK``), their points and viewer
-        directions (``kernels.gather_run``: ``wo[r · wo_step]``, ray directions with
-        ``wo_from_rays``) and signed Phong normals into ``soa``, then every light with the side's
-        constants (``kernels.light_run``: ``prms[g]``, ...), into the block's base, direct and lit
-        rows; then the block's shadow rays (:func:`_block_visibility`) and its sums.
+        with ``raw``, the block's hits refined first from Embree's answers (``prim``, ``geom``,
+        ``raw_u``, ``raw_v``: :func:`raylab.trace.hits.hit_point`, the refinement's statement) into
+        the block's own rows, else read from the refined ``points``, ``ng``, ``error``, ``face``,
+        ``u``, ``v``; per run of hits of one object side (at most ``kernels.SOA_BLOCK``), their
+        points and viewer directions (``kernels.gather_run``: ``wo[r · wo_step]``, ray directions
+        with ``wo_from_rays``) and signed Phong normals into ``soa``, then every light with the
+        side's constants (``kernels.light_run``: ``prms[g]``, ...), into the block's base, direct
+        and lit rows; then the block's shadow rays (:func:`_block_visibility`) and its sums.
         ``tested[l]`` += the shadow rays cast, ``visible[l]`` += the lit hits light ``l``
         reaches. False if ``scratch`` is misaligned."""
         fingerprint  # noqa: B018 - in the cache key (see _cached_kernels)
@@ -266,38 +273,67 @@ def _cached_kernels(fingerprint):
         lit = np.empty((n_lights, BLOCK), np.bool_)
         side = np.empty(BLOCK, np.int64)
         visibility = np.ones((n_lights, BLOCK), soa.dtype)
+        local = np.arange(BLOCK)  # a block's own rows
+        block_points = np.empty((BLOCK, 3))
+        block_ng = np.empty((BLOCK, 3))
+        block_error = np.empty(BLOCK)
+        block_face = np.empty(BLOCK, np.int64)
+        block_u = np.empty(BLOCK)
+        block_v = np.empty(BLOCK)
         for start in range(0, m, BLOCK):
             stop = min(m, start + BLOCK)
-            for i in range(start, stop):  # each hit's row of the tables, as surfaces.group_hits keys it
-                r = rows[i]  # (written out: an inline function of these arrays cost 35 ns a hit, refcounts)
+            if raw:  # refined here, as Tracer.intersect would have (refine's statement, hit_point)
+                for i in range(start, stop):
+                    r = rows[i]
+                    c = i - start
+                    f = face_offset[geom[r]] + prim[r]
+                    a, b, x, y, z, e = hit_point(faces, vertices, face_extent, gamma, f, raw_u[r], raw_v[r])
+                    block_points[c, 0] = x
+                    block_points[c, 1] = y
+                    block_points[c, 2] = z
+                    block_ng[c, 0] = face_normals[f, 0]
+                    block_ng[c, 1] = face_normals[f, 1]
+                    block_ng[c, 2] = face_normals[f, 2]
+                    block_error[c] = e
+                    block_face[c] = f
+                    block_u[c] = a
+                    block_v[c] = b
+                p_, ng_, error_, face_, u_, v_, at = (block_points, block_ng, block_error, block_face, block_u,
+                                                      block_v, local)
+            else:
+                p_, ng_, error_, face_, u_, v_, at = points, ng, error, face, u, v, rows[start:stop]
+            hits_here = rows[start:stop]
+            for c in range(stop - start):  # each hit's row of the tables, as surfaces.group_hits keys it
+                r = hits_here[c]  # (written out: an inline function of these arrays cost 35 ns a hit, refcounts)
+                j = at[c]
                 back = 0
                 if two_side:
-                    d = directions[r, 0] * ng[r, 0] + directions[r, 1] * ng[r, 1] + directions[r, 2] * ng[r, 2]
+                    d = directions[r, 0] * ng_[j, 0] + directions[r, 1] * ng_[j, 1] + directions[r, 2] * ng_[j, 2]
                     back = 1 if d > 0 else 0
-                side[i - start] = 2 * geom[r] + back
-            lo = start
-            while lo < stop:  # runs of one object side
-                g = side[lo - start]
+                side[c] = 2 * geom[r] + back
+            lo = 0
+            while lo < stop - start:  # runs of one object side, in the block's columns
+                g = side[lo]
                 hi = lo + 1
-                while hi < stop and hi - lo < chunk and side[hi - start] == g:
+                while hi < stop - start and hi - lo < chunk and side[hi] == g:
                     hi += 1
                 sign = signs[g]
-                kernels.gather_run(points, rows, lo, hi, wo, wo_step, wo_from_rays, soa, rays)
-                for i in range(lo, hi):
-                    r = rows[i]
-                    s = i - lo
-                    nx, ny, nz = phong_normal(vertex_normals, faces, face_normals, face[r], u[r], v[r])
+                kernels.gather_run(p_, at, lo, hi, wo, hits_here, wo_step, wo_from_rays, soa, rays)
+                for c in range(lo, hi):
+                    j = at[c]
+                    s = c - lo
+                    nx, ny, nz = phong_normal(vertex_normals, faces, face_normals, face_[j], u_[j], v_[j])
                     soa[3, s] = sign * nx
                     soa[4, s] = sign * ny
                     soa[5, s] = sign * nz
                 kernels.light_run(soa, rays, hi - lo, wo_from_rays, zero, one, prms[g], light_flags[g], codes[g],
-                                  bases[g], work, lit_scratch, terms, base, direct, lit, lo - start)
+                                  bases[g], work, lit_scratch, terms, base, direct, lit, lo)
                 lo = hi
-            _block_visibility(fn, scene, address, iw, fw, null_origin, points, ng, error, rows, lit, start, start, stop,
+            _block_visibility(fn, scene, address, iw, fw, null_origin, p_, ng_, error_, at, lit, 0, 0, stop - start,
                               light_position, light_short, light_shadows, gamma, visibility, lane_column, occluded,
                               tested, visible)
-            for i in range(start, stop):
-                kernels.shadowed_sum_row(base, direct, visibility, i - start, i - start, out, rows[i])
+            for c in range(stop - start):
+                kernels.shadowed_sum_row(base, direct, visibility, c, c, out, hits_here[c])
         return True
 
     return shadowed_colour_kernel, shade_kernel
@@ -341,6 +377,16 @@ def shadowed_colour_fused(frame, base, direct, lit, source, rows, sel, out):
     _count(frame, tested, visible)
 
 
+def takes_raw_hits(frame) -> bool:
+    """Whether a band's primary hits may stay unrefined (``Tracer.intersect(refined=False)``):
+    :func:`shade_fused` refines them itself, block by block, where nothing else reads the refined
+    record: every object Phong-shaded (the fused call shades every hit), rays cast on the band's
+    thread, no transmission, no orthographic local viewer (its viewer reads the hits' positions).
+    The depth, object ids and background read only Embree's own answers."""
+    return (frame.execution.shade is shade_fused and frame.fused_shading.all_phong and _band_casts_alone(frame)
+            and frame.plan.transmission is None and not frame.view_from_eye)
+
+
 def shade_fused(frame, hits, directions, idx, out, view=None):
     """:func:`raylab.render.surfaces.shade_compiled` with the Phong hits lit, shadowed and summed
     in one compiled call (:func:`_shade_kernel`): every hit ``idx`` at once where every object is
@@ -375,13 +421,19 @@ def _shade_phong_fused(frame, hits, directions, rows, out, view):
     dtype = fs.prms.dtype
     tested = np.zeros(n_lights, np.int64)
     visible = np.zeros(n_lights, np.int64)
+    raw = hits.position is None  # Tracer.intersect(refined=False): refined in the call
+    none3, none1, none_face = np.empty((0, 3)), np.empty(0), np.empty(0, np.int64)
+    refined = (none3, none3, none1, none_face, none1, none1) if raw else (hits.position, hits.ng, hits.error,
+                                                                          hits.face, hits.u, hits.v)
+    answers = (hits.prim, hits.u, hits.v) if raw else (np.empty(0, np.int32), np.empty(0, np.float32),
+                                                       np.empty(0, np.float32))
     ok = _shade_kernel(
-        fn, scene, flags, packets.packet_scratch(), null_origin, rows, hits.position, hits.ng, hits.error, hits.face,
-        hits.u, hits.v, hits.geom, directions, frame.scene.light_model.two_side, tracer.vertex_normals, tracer.faces,
-        tracer.face_normals, wo, wo_step, from_rays, fs.prms, fs.flags, fs.codes, fs.signs, fs.bases,
-        np.array([0, 1], dtype), fl.position,
-        fl.short, fl.shadows, OFFSET_GAMMA, np.empty((9, chunk), dtype), np.empty((3, chunk)),
-        np.empty((4, chunk), dtype), np.empty((1, chunk), np.bool_), np.empty((6, chunk), dtype), out, tested, visible)
+        fn, scene, flags, packets.packet_scratch(), null_origin, rows, raw, *refined, *answers, hits.geom, directions,
+        frame.scene.light_model.two_side, tracer.face_offset, tracer.vertices, tracer.face_extent,
+        tracer.vertex_normals, tracer.faces, tracer.face_normals, wo, wo_step, from_rays, fs.prms, fs.flags, fs.codes,
+        fs.signs, fs.bases, np.array([0, 1], dtype), fl.position, fl.short, fl.shadows, OFFSET_GAMMA,
+        np.empty((9, chunk), dtype), np.empty((3, chunk)), np.empty((4, chunk), dtype), np.empty((1, chunk), np.bool_),
+        np.empty((6, chunk), dtype), out, tested, visible)
     if not ok:
         raise RuntimeError("the fused shading kernel refused a misaligned scratch buffer")
     _count(frame, tested, visible)

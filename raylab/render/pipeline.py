@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from raylab import runtime
+from raylab.render import fused
 from raylab.render.bands import MIN_BAND_RAYS, band_slices, run_bands
 from raylab.render.frame import Frame
 from raylab.render.geometry import SceneGeometry, borrowed_geometry, geometry_key
@@ -154,7 +155,8 @@ def _render(scene, geometry, timer, start, source, build_seconds, record_rays, k
             flat_dirs = dirs.reshape(-1, 3)
         with ctx.timer("primary"):
             hits = ctx.tracer.intersect(eye.reshape(-1, 3), flat_dirs, kind="primary", tile_width=width,
-                                        threads=ctx.ray_threads, log=ctx.ray_log)  # one eye, or one origin per ray
+                                        threads=ctx.ray_threads, log=ctx.ray_log,  # one eye, or one origin per ray
+                                        refined=not fused.takes_raw_hits(ctx))  # the fused call refines its own
         if samples == 1 and frame.plan.transmission is None:  # shaded straight into the image rows: each
             # colour rounded once, as copying a float64 buffer into the image would round it
             pixels = image.reshape(-1, 3)  # a view: the image is C-contiguous, and so is a slice of its rows

@@ -255,10 +255,10 @@ def _viewer_from_rays(d, soa, k):
 
 
 @njit(inline="always", **JIT_PART)
-def gather_run(p, rows, lo, hi, wo, wo_step, wo_from_rays, soa, rays):
+def gather_run(p, rows, lo, hi, wo, wo_rows, wo_step, wo_from_rays, soa, rays):
     """The points ``p[rows[i]]`` of a run ``lo:hi`` into rows 0-2 of ``soa`` (rounded to its dtype,
-    as ``astype`` rounds) and their viewer directions ``wo[rows[i] · wo_step]`` into rows 6-8, or
-    into ``rays`` (float64, for :func:`viewer_from_rays`) when they are ray directions; the
+    as ``astype`` rounds) and their viewer directions ``wo[wo_rows[i] · wo_step]`` into rows 6-8,
+    or into ``rays`` (float64, for :func:`viewer_from_rays`) when they are ray directions; the
     normals (rows 3-5) are the caller's."""
     for i in range(lo, hi):
         j = rows[i]
@@ -266,7 +266,7 @@ def gather_run(p, rows, lo, hi, wo, wo_step, wo_from_rays, soa, rays):
         soa[0, s] = p[j, 0]
         soa[1, s] = p[j, 1]
         soa[2, s] = p[j, 2]
-        q = j * wo_step
+        q = wo_rows[i] * wo_step
         if wo_from_rays:
             rays[0, s] = wo[q, 0]
             rays[1, s] = wo[q, 1]
@@ -362,7 +362,7 @@ def _cached_kernels(fingerprint):
             sign = signs[g]
             for lo in range(bounds[g], bounds[g + 1], _BLOCK):
                 hi = min(bounds[g + 1], lo + _BLOCK)
-                gather_run(p, rows, lo, hi, wo, wo_step, wo_from_rays, soa, rays)
+                gather_run(p, rows, lo, hi, wo, rows, wo_step, wo_from_rays, soa, rays)
                 for i in range(lo, hi):
                     s = i - lo
                     soa[3, s] = sign * n[i, 0]

@@ -38,6 +38,7 @@ __all__ = [
     "block_range",
     "empty_hits",
     "error_bound",
+    "hit_point",
     "offset_origins",
     "phong_normal",
     "phong_normals",
@@ -94,6 +95,8 @@ class Hits:
     ``hit`` is False on a miss; there ``t = inf``, ``prim = geom = -1`` and the other fields are 0.
     ``position`` and ``ng`` are float64 (refined); ``ng`` is the unit geometric normal following
     the triangle's winding (not flipped toward the ray). ``error`` is the position error bound.
+    An unrefined record (``Tracer.intersect(refined=False)``) holds Embree's answers only: ``t``,
+    ``u``, ``v`` float32, ``hit``, ``prim``, ``geom``; ``position``, ``ng``, ``face``, ``error`` None.
     """
 
     t: np.ndarray
@@ -162,6 +165,26 @@ def _corner_weights(faces, f, u, v):
     return a, b, 1.0 - a - b, faces[f, 0], faces[f, 1], faces[f, 2]
 
 
+@njit(inline="always", **JIT)
+def hit_point(faces, vertices, face_extent, gamma, f, u, v):
+    """A hit on face ``f`` at Embree's barycentrics ``u``, ``v``, refined in float64:
+    ``(u, v, x, y, z, error)`` with ``(x, y, z) = (1 − u − v) v0 + u v1 + v v2`` and
+    ``error = γ (‖p‖∞ + face_extent[f])``; the one statement of the refinement, which
+    :func:`refine` and the fused band pipeline (``raylab.render.fused``) call."""
+    a, b, c, i0, i1, i2 = _corner_weights(faces, f, u, v)
+    x = c * vertices[i0, 0] + a * vertices[i1, 0] + b * vertices[i2, 0]
+    y = c * vertices[i0, 1] + a * vertices[i1, 1] + b * vertices[i2, 1]
+    z = c * vertices[i0, 2] + a * vertices[i1, 2] + b * vertices[i2, 2]
+    mag = 0.0
+    if abs(x) > mag:
+        mag = abs(x)
+    if abs(y) > mag:
+        mag = abs(y)
+    if abs(z) > mag:
+        mag = abs(z)
+    return a, b, x, y, z, gamma * (mag + face_extent[f])
+
+
 @njit(**JIT)
 def refine(t, prim, geom, u, v, face_offset, faces, vertices, face_normals, face_extent, gamma,
            t_out, position, ng, uu, vv, face_out, error):
@@ -185,19 +208,17 @@ def refine(t, prim, geom, u, v, face_offset, faces, vertices, face_normals, face
             error[i] = 0.0
             continue
         f = face_offset[geom[i]] + p
-        a, b, c, i0, i1, i2 = _corner_weights(faces, f, u[i], v[i])
-        mag = 0.0
+        a, b, x, y, z, e = hit_point(faces, vertices, face_extent, gamma, f, u[i], v[i])
+        position[i, 0] = x
+        position[i, 1] = y
+        position[i, 2] = z
         for k in range(3):
-            x = c * vertices[i0, k] + a * vertices[i1, k] + b * vertices[i2, k]
-            position[i, k] = x
             ng[i, k] = face_normals[f, k]
-            if abs(x) > mag:
-                mag = abs(x)
         t_out[i] = t[i]
         uu[i] = a
         vv[i] = b
         face_out[i] = f
-        error[i] = gamma * (mag + face_extent[f])
+        error[i] = e
 
 
 @njit(parallel=True, **JIT)

@@ -158,7 +158,7 @@ class Tracer:
         return rays
 
     def intersect(self, origins, directions, *, tfar=None, kind: str = "primary", tile_width=None,
-                  threads: int | None = None, log: RayLog | None = None) -> Hits:
+                  threads: int | None = None, log: RayLog | None = None, refined: bool = True) -> Hits:
         """Closest hits of rays ``origins + t · directions``, ``0 <= t <= tfar``.
 
         Parameters
@@ -170,6 +170,10 @@ class Tracer:
         tile_width : int, optional — rays form a row-major image of this width (packets: 4x4 tiles).
         threads : int, optional — threads for this batch (default: the tracer's).
         log : RayLog, optional — the frame's counts (and recording) the batch is added to.
+        refined : bool — False: Embree's answers as they come, not refined (a scene without exact
+            spheres): ``t``, ``u``, ``v`` float32 (``t`` inf on a miss), ``hit``, ``prim``,
+            ``geom``; ``position``, ``ng``, ``face`` and ``error`` None. For a caller that refines
+            the hits it reads itself (``raylab.render.fused``, with ``hits.hit_point``).
 
         Returns
         -------
@@ -184,6 +188,9 @@ class Tracer:
                                                           coherent=kind in COHERENT_KINDS)
             if self.mesh_geom is not None:  # Embree's geomID -> the object's index
                 geom = np.where(prim >= 0, self.mesh_geom[np.maximum(geom, 0)], -1).astype(np.int32)
+            if not refined and not len(self.spheres):
+                return Hits(t=t, hit=prim >= 0, position=None, ng=None, u=u, v=v, prim=np.asarray(prim, np.int32),
+                            geom=np.asarray(geom, np.int32), face=None, error=None)
             hits = refine_hits(t, prim, geom, u, v, self.face_offset, self.faces, self.vertices,
                                self.face_normals, self.face_extent)
         if len(self.spheres) and n:

@@ -20,6 +20,7 @@ from raylab.render import frame as frames
 from raylab.render import fused, render, shadows, surfaces
 from raylab.scene.camera import camera_rays
 from raylab.shading import kernels
+from raylab.trace import tracer as tracer_module
 from raylab.trace.tracer import Tracer
 from raylab.plan import make_plan
 from raylab.render.geometry import SceneGeometry, exact_sphere
@@ -260,7 +261,8 @@ def test_several_objects_materials_and_shading_modes_are_identical_fused(all_pho
     one attached to the camera, in bands of 8 rows (some empty: the sky above the floor): the fused
     frame is the unfused one bit for bit, with the same rays, hits and lit hits per light. Every
     Phong hit goes through the fused kernel; where every object is Phong no per-hit array is made
-    (no grouping, no normals array, no lighting call, no unfused shadowed sum)."""
+    (no refined hit record, no grouping, no normals array, no lighting call, no unfused shadowed
+    sum), but for the orthographic local viewer, whose viewer directions need the refined hits."""
     scene = _mixed_scene(all_phong=all_phong, two_side=two_side, local_viewer=local_viewer, precision=precision,
                          threads=threads, orthographic=orthographic)
     calls, shaded = [], []
@@ -273,7 +275,7 @@ def test_several_objects_materials_and_shading_modes_are_identical_fused(all_pho
     with monkeypatch.context() as m:
         m.setattr(fused, "_shade_kernel", kernel)
         for module, name in ((surfaces, "group_hits"), (kernels, "lighting_compiled_groups"),
-                             (Tracer, "shading_normals"), (shadows, "shadowed_colour")):
+                             (Tracer, "shading_normals"), (shadows, "shadowed_colour"), (tracer_module, "refine_hits")):
             _spied(m, module, name, calls)
         a = render(scene)
     with monkeypatch.context() as m:
@@ -283,12 +285,14 @@ def test_several_objects_materials_and_shading_modes_are_identical_fused(all_pho
     assert a.stats["bands"] > 4 and a.stats["rays"]["shadow"] > 1000
     assert all(light["lit_hits"] > 0 for light in a.stats["lights"] if light["name"] != "off")
     assert shaded and min(shaded) > 0
-    if all_phong:
-        assert sum(shaded) == a.stats["hits"]  # every hit, in the fused call
+    if all_phong and not orthographic:
+        assert sum(shaded) == a.stats["hits"]  # every hit, in the fused call, refined there
         assert calls == []
+    elif all_phong:  # the orthographic local viewer reads the refined hits' positions
+        assert sum(shaded) == a.stats["hits"] and set(calls) == {"refine_hits"}
     else:
-        assert "group_hits" in calls and "shadowed_colour" not in calls  # the flat/Gouraud sums fused too
-        assert 0 < sum(shaded) < a.stats["hits"]
+        assert "group_hits" in calls and "refine_hits" in calls and "shadowed_colour" not in calls
+        assert 0 < sum(shaded) < a.stats["hits"]  # the flat/Gouraud sums fused too
 
 
 def test_the_fused_shading_is_the_first_steps_frame_and_needs_shadow_rays_from_the_hits(monkeypatch):
@@ -319,7 +323,8 @@ def test_the_fused_shading_is_the_first_steps_frame_and_needs_shadow_rays_from_t
 
 @pytest.mark.parametrize("precision", ["float32", "float64"])
 def test_the_fused_shading_of_no_hit_one_hit_and_block_edges_is_the_unfused(precision):
-    """``shade_fused`` on a band's hits, one call per selection: none, one hit (on each object),
+    """``shade_fused`` on a band's hits, refined by the tracer or left as Embree's answers
+    (``refined=False``: the call refines them), one call per selection: none, one hit (on each object),
     runs cut at the scratch's 1024 and the block's 4096 hits (over 4200 hits, the objects'
     hits interleaved in ray order): the colours written, the rows left alone, the shadow rays and
     lit hits are the unfused path's (``surfaces.shade_compiled``) exactly."""
@@ -336,22 +341,26 @@ def test_the_fused_shading_of_no_hit_one_hit_and_block_edges_is_the_unfused(prec
         directions = dirs.reshape(-1, 3)
         hits = frame.tracer.intersect(eye.reshape(-1, 3), directions, kind="primary", tile_width=scene.camera.width,
                                       threads=1)
+        raw = frame.tracer.intersect(eye.reshape(-1, 3), directions, kind="primary", tile_width=scene.camera.width,
+                                     threads=1, refined=False)
+        assert raw.position is None and np.array_equal(raw.hit, hits.hit) and np.array_equal(raw.geom, hits.geom)
         idx = np.flatnonzero(hits.hit)
         assert idx.size > 4200 and len(set(hits.geom[idx])) == len(scene.objects)
         firsts = [idx[hits.geom[idx] == g][:1] for g in range(len(scene.objects))]
         selections = [idx[:0], *firsts, idx[:1025], idx[1000:4100], idx]
         for sel in selections:
             results = []
-            for shade in (surfaces.shade_compiled, fused.shade_fused):
+            for shade, record in ((surfaces.shade_compiled, hits), (fused.shade_fused, hits), (fused.shade_fused, raw)):
                 band = frame.for_band(ray_threads=1)
                 band.ray_log = type(frame.ray_log)()
                 out = np.full((directions.shape[0], 3), -7.0, dtype=np.float32)
-                shade(band, hits, directions, sel, out)
+                shade(band, record, directions, sel, out)
                 results.append((out, band.shadow_tested, band.lit_hits, band.ray_log.rays))
-            (out_a, *counts_a), (out_b, *counts_b) = results
-            assert np.array_equal(out_a, out_b), sel.size
-            assert counts_a == counts_b, sel.size
-            assert np.all(out_b[np.setdiff1d(np.arange(out.shape[0]), sel)] == -7.0)  # no other row written
-            assert np.all(out_b[sel] >= 0.0)
+            (out_a, *counts_a) = results[0]
+            for out_b, *counts_b in results[1:]:  # refined by the tracer, then by the fused call itself
+                assert np.array_equal(out_a, out_b), sel.size
+                assert counts_a == counts_b, sel.size
+                assert np.all(out_b[np.setdiff1d(np.arange(out.shape[0]), sel)] == -7.0)  # no other row written
+                assert np.all(out_b[sel] >= 0.0)
     finally:
         geometry.close()
