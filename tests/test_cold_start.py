@@ -96,6 +96,12 @@ from cases import CASES, compare, load_stored, render_case
 from raylab import jit
 problems = {f"{case.name} {backend} {threads}": compare(case, render_case(case, backend, threads), load_stored(case))
             for case in CASES for backend, threads in (("packets", 2), ("embreex", 1))}
+from dataclasses import replace
+from raylab.config import load_scene
+from raylab.render import render
+for k, path in enumerate(EXTRA):  # scenes beyond the stored cases: their images, for the test to compare
+    scene = load_scene(path)
+    np.save(f"{sys.argv[1]}/fresh{k}.npy", render(replace(scene, camera=replace(scene.camera, width=24, height=18))).image)
 loaded = jit.loaded_kernels()
 before = [m for m in REGISTRY if m in sys.modules]
 square_sum = jit.njit(lambda a: (a * a).sum())  # in no cache: compiled here, numba refreshing first
@@ -105,12 +111,24 @@ print(json.dumps({"problems": problems, "loaded": loaded, "before": before, "aft
 """
 
 
-def test_a_fresh_process_loads_cached_kernels_without_numba_s_registries_and_renders_the_stored_images():
+#: Scenes of other passes (the spectral path, GGX, the furnace) rendered in both processes.
+_EXTRA_SCENES = ("configs/scenes/dispersion_bench.toml", "configs/scenes/ggx_sphere.toml",
+                 "configs/scenes/furnace_sphere.toml")
+
+
+def test_a_fresh_process_loads_cached_kernels_without_numba_s_registries_and_renders_the_stored_images(tmp_path):
     """raylab.jit.LoadingCache: in a fresh process whose kernels are all in numba's disk cache,
-    every stored reference render comes out bit for bit (both backends), no registry module of
-    numba is imported on the way (the refresh a cache load would do is skipped), and a kernel in
-    no cache is still compiled (numba's compiler refreshing first) and computes: sum of k^2 for
-    k < 10 = 285."""
+    every stored reference render comes out bit for bit (both backends), so do three scenes of
+    other passes against this process's renders of them, no registry module of numba is
+    imported on the way (the refresh a cache load would do is skipped), and a kernel in no cache
+    is still compiled (numba's compiler refreshing first) and computes: sum of k^2 for k < 10 = 285."""
+    from dataclasses import replace
+
+    import numpy as np
+
+    from raylab.config import load_scene
+    from raylab.render import render
+
     sys.path.insert(0, str(ROOT / "tests" / "reference_renders"))
     try:
         from cases import CASES, render_case
@@ -119,11 +137,17 @@ def test_a_fresh_process_loads_cached_kernels_without_numba_s_registries_and_ren
     for case in CASES:  # every signature those renders need, in numba's disk cache (compiled if not)
         for backend, threads in (("packets", 2), ("embreex", 1)):
             render_case(case, backend, threads)
-    code = _FRESH_RENDERS.replace("REGISTRY", repr(_REGISTRY_MODULES))
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=ROOT,
-                         env={"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin"}).stdout
+    here = []
+    for path in _EXTRA_SCENES:
+        scene = load_scene(ROOT / path)
+        here.append(render(replace(scene, camera=replace(scene.camera, width=24, height=18))).image)
+    code = _FRESH_RENDERS.replace("REGISTRY", repr(_REGISTRY_MODULES)).replace("EXTRA", repr(_EXTRA_SCENES))
+    out = subprocess.run([sys.executable, "-c", code, str(tmp_path)], capture_output=True, text=True, check=True,
+                         cwd=ROOT, env={"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin"}).stdout
     got = json.loads(out.splitlines()[-1])
     assert {name: p for name, p in got["problems"].items() if p} == {}
+    for k, image in enumerate(here):
+        np.testing.assert_array_equal(np.load(tmp_path / f"fresh{k}.npy"), image, err_msg=_EXTRA_SCENES[k])
     assert len(got["problems"]) == 2 * len(CASES)
     assert len(got["loaded"]) >= 10  # (a floor, so the check is not vacuous: 19 kernels today)
     assert got["before"] == []
