@@ -8,9 +8,10 @@ order and the dtype of the numpy statements, so the renderer does not pay numpy'
 temporaries. Points go in blocks of ``_BLOCK`` (structure of arrays, in cache) through three
 passes per light: geometry (``wi``, attenuation, the spot cosine, ``N·L``, the specular lobe's
 cosine: no ``pow``, so LLVM vectorises it, and SIMD division and square root round exactly as
-the scalar ones), the powers (the spot and the specular value: in float32 :mod:`raylab.fastpow`'s
-power, plain arithmetic, computed at every point and selected where it is used, so this pass
-vectorises too; in float64 libm's ``pow``, only where its value is used), and the terms. The passes reach each model through the registry's generated
+the scalar ones), the powers (the spot factor, then the specular value, one loop each: in float32
+:mod:`raylab.fastpow`'s power, plain arithmetic, computed at every point and selected where it is
+used, so these loops vectorise too; in float64 libm's ``pow``, only where its value is used), and
+the terms. The passes reach each model through the registry's generated
 dispatchers (``code`` -> the model's function), with the OpenGL defaults (code 0 of every
 family) specialised. ``lighting_compiled`` runs every light of an object in one call;
 ``light_terms_compiled`` one light, blocks in parallel. Everything that does not depend on the
@@ -151,27 +152,39 @@ def _pass_geometry(px, py, pz, nx, ny, nz, vx, vy, vz, prm, directional, has_spe
 
 
 @njit(**JIT_PART)
-def _pass_powers(prm, spec_code, spot_code, not_a_spot, w_att, w_gamma, w_cos_i, w_lobe, w_spec):
-    """Pass 2: the spot factor and the specular value, used only where the lobe is lit and
-    ``att·spot != 0``.
+def _pass_spot(prm, spot_code, not_a_spot, w_att, w_gamma):
+    """Pass 2a: the spot factor; leaves ``scale = att·spot`` in ``w_att``.
 
-    Leaves ``scale = att·spot`` in ``w_att`` and ``f_spec`` in ``w_spec``. In float32 the power
-    is plain arithmetic (:mod:`raylab.fastpow`): it is computed at every point and its value
-    selected, so the loop has no branch and LLVM vectorises it; in float64 (libm's ``pow``) it
-    is computed only where its value is used.
+    In float32 the power is plain arithmetic (:mod:`raylab.fastpow`), computed at every point and
+    selected inside the cone (the spot models' scalar functions), so the loop has no branch and
+    LLVM vectorises it; in float64 (libm's ``pow``) it is computed inside the cone only.
     """
     zero = prm[_ZERO]
     one = prm[_ONE]
     exponent = prm[_EXPONENT]
     cos_cutoff = prm[_COS_CUTOFF]
-    shininess = prm[_SHININESS]
-    factor = prm[_SPECULAR_FACTOR]
-    everywhere = vectorised(one)
     for i in range(w_att.shape[0]):
         spot = _spot(spot_code, w_gamma[i], exponent, cos_cutoff, not_a_spot, zero, one)
-        scale = term_scalar(w_att[i], spot, zero)
-        w_att[i] = scale
-        used = w_lobe[i] & (scale != zero)  # scale = 0: every term is 0, NaN included (term)
+        w_att[i] = term_scalar(w_att[i], spot, zero)
+
+
+@njit(**JIT_PART)
+def _pass_specular(prm, spec_code, branch_free, w_att, w_cos_i, w_lobe, w_spec):
+    """Pass 2b: the specular value, used only where the lobe is lit and ``att·spot != 0``; leaves
+    ``f_spec`` in ``w_spec``.
+
+    ``branch_free`` (a constant of the compiled loop) computes the value at every point and selects
+    it: with one model's code and float32's plain-arithmetic power (:func:`raylab.fastpow.vectorised`)
+    the loop then vectorises. Otherwise (a code known only at run time: the loop stays scalar
+    anyway; float64's libm ``pow``) the value is computed only where it is used.
+    """
+    zero = prm[_ZERO]
+    one = prm[_ONE]
+    shininess = prm[_SHININESS]
+    factor = prm[_SPECULAR_FACTOR]
+    everywhere = branch_free and vectorised(one)
+    for i in range(w_att.shape[0]):
+        used = w_lobe[i] & (w_att[i] != zero)  # scale = 0: every term is 0, NaN included (term)
         f_spec = zero
         if everywhere or used:
             f_spec = _specular_value(spec_code, w_spec[i], w_cos_i[i], shininess, factor, zero, one)
@@ -227,13 +240,15 @@ def _light_block(soa, k, prm, flags, spec_code, att_code, spot_code, work, lit, 
         _pass_geometry(soa[0, :k], soa[1, :k], soa[2, :k], soa[3, :k], soa[4, :k], soa[5, :k], soa[6, :k],
                        soa[7, :k], soa[8, :k], prm, directional, has_specular, spec_code, att_code,
                        work[0, :k], work[1, :k], work[2, :k], lit[0, :k], work[3, :k])
-    if spec_code == 0 and spot_code == 0 and spot180 == 1:  # the OpenGL defaults, constant: one model each,
-        _pass_powers(prm, 0, 0, True, work[0, :k], work[1, :k], work[2, :k], lit[0, :k], work[3, :k])  # no spot
-    elif spec_code == 0 and spot_code == 0:
-        _pass_powers(prm, 0, 0, False, work[0, :k], work[1, :k], work[2, :k], lit[0, :k], work[3, :k])
+    # pass 2, with constants where they make the loop one model's, without branches (see the passes)
+    if spot180 == 1:  # not a spot: the spot's power is dead code
+        _pass_spot(prm, spot_code, True, work[0, :k], work[1, :k])
     else:
-        _pass_powers(prm, spec_code, spot_code, spot180 == 1, work[0, :k], work[1, :k], work[2, :k], lit[0, :k],
-                     work[3, :k])
+        _pass_spot(prm, spot_code, False, work[0, :k], work[1, :k])
+    if spec_code == 0:  # OpenGL's Blinn-Phong
+        _pass_specular(prm, 0, True, work[0, :k], work[2, :k], lit[0, :k], work[3, :k])
+    else:
+        _pass_specular(prm, spec_code, False, work[0, :k], work[2, :k], lit[0, :k], work[3, :k])
     _pass_terms(prm, work[0, :k], work[2, :k], work[3, :k], terms[0, :k], terms[1, :k], terms[2, :k], terms[3, :k],
                 terms[4, :k], terms[5, :k])
 
