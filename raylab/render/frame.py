@@ -30,6 +30,7 @@ from raylab.plan import face_materials, make_plan
 from raylab.render import fused, shadows, spectral, surfaces, transmission
 from raylab.render.geometry import exact_sphere
 from raylab.render.timer import StageTimer
+from raylab.scene.geometry import mesh_rise
 from raylab.scene.lights import resolve_lights
 from raylab.shading.dispersion import Dispersion
 from raylab.trace import RayLog
@@ -143,6 +144,7 @@ class SceneObject:
     transparency: tuple  # (front t, back t)
     ior: tuple  # (front, back): float or (3,) tuple
     exact_primitive: bool = False  # traced as its true sphere (hits on it are exact: trace.spheres)
+    mesh_rise: float = 0.0  # exact shading: how far the mesh rises above the analytic surface (world)
     cache: dict = field(default_factory=dict)  # this frame's flat / Gouraud lighting (surfaces)
 
 
@@ -203,6 +205,9 @@ class Frame:
                         transparency=(float(front.transparency), float(back.transparency)),
                         ior=(front.ior, back.ior),
                         exact_primitive=exact_sphere(obj),
+                        mesh_rise=(mesh_rise(obj.shape.analytic, obj.shape.vertices, obj.shape.faces,
+                                             np.linalg.inv(world.object_from_world))
+                                   if obj.shading == "exact" else 0.0),
                     )
                 )
             # per object and side (front, back): transparency t and the index of refraction per RGB

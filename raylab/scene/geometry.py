@@ -51,6 +51,7 @@ __all__ = [
     "Cylinder",
     "Torus",
     "make_sphere",
+    "mesh_rise",
     "make_uv_sphere",
     "make_plane",
     "make_box",
@@ -115,6 +116,12 @@ class Sphere:
         """``|p| − r`` (negative inside), float64: the surface the ``exact`` mode refines onto."""
         p = np.asarray(points, dtype=np.float64)
         return norm(p) - self.radius
+
+    def mesh_rise(self, vertices, faces) -> float:
+        """How far a mesh inscribed in this surface (vertices on it) rises above it: 0, since
+        the surface is convex and every chord of it lies inside (``exact`` shading pushes its
+        shadow rays' origins by this, :func:`mesh_rise`)."""
+        return 0.0
 
 
 @dataclass(frozen=True)
@@ -216,6 +223,12 @@ class Cylinder:
         rho = np.hypot(p[..., 0], p[..., 2])
         return np.maximum(rho - self.radius, np.abs(p[..., 1]) - 0.5 * self.height)
 
+    def mesh_rise(self, vertices, faces) -> float:
+        """How far a mesh inscribed in this surface (vertices on it) rises above it: 0, since
+        the surface is convex and every chord of it lies inside (``exact`` shading pushes its
+        shadow rays' origins by this, :func:`mesh_rise`)."""
+        return 0.0
+
 
 @dataclass(frozen=True)
 class Torus:
@@ -252,6 +265,39 @@ class Torus:
         p = np.asarray(points, dtype=np.float64)
         rho = np.hypot(p[..., 0], p[..., 2])
         return np.hypot(rho - self.major_radius, p[..., 1]) - self.minor_radius
+
+    def mesh_rise(self, vertices, faces) -> float:
+        """How far the triangles ``faces`` of ``vertices`` (on the torus) rise above it at most:
+        ``max(0, max signed_distance)`` over each face's barycentric grid of step 1/4 (vertices,
+        edge midpoints and between), object units.
+
+        Why: the torus is saddle-shaped inside (``hypot(x, z) < R``), where a chord around the
+        axis lies outside it; an ``exact`` hit moved onto the torus there lies under the mesh, and
+        a shadow ray leaving it without this push hits the facet above it (dark speckles). The
+        rise peaks at the midpoints of the innermost ring's chords, ``(R − r)(1 − cos(π/m))`` for
+        ``m`` major sections (the chord's sag, all of it outward at ``hypot(x, z) = R − r``); the
+        grid holds those midpoints, and a grid of step 1/64 gives the same maximum
+        (``tests/render/test_exact_torus.py``).
+        """
+        corners = np.asarray(vertices, dtype=np.float64)[np.asarray(faces)]
+        if corners.shape[0] == 0:
+            return 0.0
+        steps = 4
+        a, b = np.meshgrid(np.arange(steps + 1), np.arange(steps + 1), indexing="ij")
+        keep = a + b <= steps
+        weights = np.stack([a[keep], b[keep], steps - a[keep] - b[keep]], axis=1) / steps
+        return max(0.0, float(self.signed_distance(np.einsum("sk,fkc->fsc", weights, corners)).max()))
+
+
+def mesh_rise(analytic, vertices, faces, world_from_object) -> float:
+    """How far an object's mesh (object-space ``vertices``, ``faces``) rises above its analytic
+    surface, in world units: the surface's ``mesh_rise`` times the largest stretch of the
+    linear part of ``world_from_object`` (4x4), or 0 for a surface without one."""
+    rise = getattr(analytic, "mesh_rise", None)
+    if rise is None:
+        return 0.0
+    value = rise(vertices, faces)
+    return value * float(np.linalg.norm(np.asarray(world_from_object, dtype=np.float64)[:3, :3], 2)) if value else 0.0
 
 
 # --------------------------------------------------------------------------------------

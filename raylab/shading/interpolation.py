@@ -69,8 +69,9 @@ def exact_surface_points(analytic, points, directions, *, iterations=NEWTON_ITER
 
     Returns
     -------
-    (n, 3) float64 points on the primitive; where Newton cannot proceed (a grazing ray,
-    ``|∇f·d|`` tiny, or a step leaving the neighbourhood of the mesh) the mesh point is kept.
+    (n, 3) float64 points on the primitive. Where Newton does not converge (a grazing ray,
+    ``|∇f·d|`` tiny, or a step leaving the neighbourhood of the mesh) the root is bracketed and
+    bisected (:func:`_bracketed_roots`); where that finds none either, the mesh point is kept.
     """
     p0 = np.asarray(points, dtype=np.float64)
     signed_distance = getattr(analytic, "signed_distance", None)
@@ -89,6 +90,45 @@ def exact_surface_points(analytic, points, directions, *, iterations=NEWTON_ITER
         t = t - step
     p = p0 + t[:, None] * d
     f = np.abs(signed_distance(p))
-    # Keep the mesh point where Newton did not converge or wandered away (more than |p| / 2).
     good = (f <= 1e-9 * scale) & (np.abs(t) <= 0.5 * scale)
+    failed = np.flatnonzero(~good)
+    if failed.size:  # grazing rays (Newton from the tube's silhouette diverges): bracket and bisect
+        t[failed] = _bracketed_roots(signed_distance, p0[failed], d[failed], scale[failed])
+        p = p0 + t[:, None] * d
+        f = np.abs(signed_distance(p))
+        good = (f <= 1e-9 * scale) & (np.abs(t) <= 0.5 * scale)
+    # Keep the mesh point where neither converged or the root wandered away (more than |p| / 2).
     return np.where(good[:, None], p, p0)
+
+
+#: Doublings :func:`_bracketed_roots` tries for the far end of its bracket, and its bisections.
+BRACKET_DOUBLINGS = 40
+BISECTIONS = 60
+
+
+def _bracketed_roots(signed_distance, p0, d, scale):
+    """The root of ``f(t) = signed_distance(p0 + t d)`` nearest the mesh hit on the side it lies,
+    by bisection: the mesh hit is inside (``f(0) < 0``) where the ray entered the surface before
+    it, outside where it enters after, so the far end is searched at ``t = f(0)·2^k`` (the first
+    ``k`` where ``f`` changes sign, ``|t| <= |p| / 2``) and the bracket bisected. Where no sign
+    change is found the row keeps ``t = 0`` (the mesh point). Why: along a grazing ray ``f`` is a
+    parabola near its minimum at the mesh hit (the tube's silhouette), where Newton's first step
+    overshoots and wanders; ``f`` is a distance (1-Lipschitz), so ``|f(0)|`` is the scale."""
+    f0 = signed_distance(p0)
+    far = np.zeros(f0.shape)
+    found = np.zeros(f0.shape, bool)
+    for k in range(BRACKET_DOUBLINGS):
+        trial = f0 * 2.0**k
+        todo = ~found & (np.abs(trial) <= 0.5 * scale) & (f0 != 0.0)
+        if not todo.any():
+            break
+        change = todo & (np.sign(signed_distance(p0 + trial[:, None] * d)) != np.sign(f0))
+        far[change] = trial[change]
+        found |= change
+    lo, hi = np.zeros(f0.shape), far  # f(lo) has f0's sign, f(hi) the other
+    for _ in range(BISECTIONS):
+        mid = 0.5 * (lo + hi)
+        same = np.sign(signed_distance(p0 + mid[:, None] * d)) == np.sign(f0)
+        lo = np.where(same, mid, lo)
+        hi = np.where(same, hi, mid)
+    return np.where(found, 0.5 * (lo + hi), 0.0)
