@@ -102,17 +102,39 @@ def test_switched_off_light_contributes_nothing(doc, extra):
     assert _render(with_off).image.tobytes() == _render(doc).image.tobytes()
 
 
+def _traced(doc):
+    """The render, and its tracer's shift (``raylab.trace.rebase``: the traced frame)."""
+    result = render(scene_from_dict(copy.deepcopy(doc), source="property"), keep_tracer=True)
+    try:
+        return result, result.tracer.shift.copy()
+    finally:
+        result.tracer.close()
+
+
 @SETTINGS
 @given(scenes(), st.sampled_from(SHAPES))
 def test_unreachable_object_changes_nothing(doc, shape):
     """A small opaque object 1000 units behind the camera is outside the view (fov < 90°, looking
     at -z) and, 0.1 wide at that distance (1e-4 rad), practically outside every secondary ray:
-    the image must be unchanged, bit for bit. This also catches scene-extent-dependent epsilons."""
+    the image must be unchanged, bit for bit. This also catches scene-extent-dependent epsilons.
+
+    One thing it may change by design: the traced frame, where the scene's bounds set it
+    (``raylab.trace.rebase``: a scene whose centre is farther from the origin than its width is
+    traced less a shift; the far object widens the bounds, so that scene is traced unshifted).
+    Then Embree's float32 vertices round on another grid, by at most 2⁻²⁴ of the scene's width:
+    every pixel may move by float32 rounding (1e-4 is ~100 times what a 1-ulp move of a hit gives
+    through the steepest model here, a shininess-128 highlight), and a ray through an edge may
+    flip (at most 1% of the pixels, 3 of 320)."""
     hidden = copy.deepcopy(doc)
     cam = hidden["camera"]["position"]
     hidden["objects"].append({"name": "hidden", "shape": shape, "scale": 0.1,
                               "translate": [cam[0], cam[1], cam[2] + 1000.0], "material": {"transparency": 1.0}})
-    assert _render(hidden).image.tobytes() == _render(doc).image.tobytes()
+    (a, shift_a), (b, shift_b) = _traced(hidden), _traced(doc)
+    if np.array_equal(shift_a, shift_b):
+        assert a.image.tobytes() == b.image.tobytes()
+    else:
+        moved = np.abs(a.image - b.image).max(axis=-1) > 1e-4
+        assert np.count_nonzero(moved) <= 0.01 * moved.size, np.count_nonzero(moved)
 
 
 # ------------------------------------------------------------------ the whole accepted range

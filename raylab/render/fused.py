@@ -60,6 +60,7 @@ from raylab.trace import OFFSET_GAMMA
 from raylab.trace import hits as trace_hits
 from raylab.trace import packets
 from raylab.trace.hits import hit_point, phong_normal
+from raylab.trace.rebase import shift_error
 
 __all__ = ["BLOCK", "FINGERPRINT", "SHADING", "FusedLights", "FusedShading", "covers", "covers_shading", "fused_lights",
            "fused_shading", "shade_fused", "shadowed_colour_fused", "takes_raw_hits"]
@@ -89,7 +90,7 @@ SHADING = True
 @dataclass(frozen=True)
 class FusedLights:
     """A frame's active lights as the fused kernel reads them, built once per frame setup:
-    positions (L, 3), ``‖L‖∞`` (the shadow ray's stop short of the light), shadows on (L,)."""
+    positions (L, 3), ``‖L − shift‖∞`` (the shadow ray's stop short of the light), shadows on (L,)."""
 
     position: np.ndarray
     short: np.ndarray
@@ -100,7 +101,8 @@ class FusedLights:
         lights = [frame.lights[li] for li in frame.active]
         return cls(
             position=np.array([light.position[:3] for light in lights], dtype=np.float64).reshape(-1, 3),
-            short=np.array([max(abs(float(x)) for x in light.position[:3]) for light in lights], dtype=np.float64),
+            short=np.array([shadows.light_short(light.position[:3], frame.tracer.shift) for light in lights],
+                           dtype=np.float64),
             shadows=np.array([frame.plan.lights[li].shadows for li in frame.active], dtype=np.bool_),
         )
 
@@ -182,13 +184,14 @@ def _packet_views(scratch):
 
 
 @njit(inline="always", **JIT_PART)
-def _block_visibility(fn, scene, address, iw, fw, null_origin, points, ng, error, rows, lit, lit_from, start, stop,
-                      light_position, light_short, light_shadows, gamma, visibility, lane_column, occluded, tested,
-                      visible):
+def _block_visibility(fn, scene, address, iw, fw, null_origin, shift, points, ng, error, rows, lit, lit_from, start,
+                      stop, light_position, light_short, light_shadows, gamma, visibility, lane_column, occluded,
+                      tested, visible):
     """Every light's visibility of the hits ``start:stop`` (``points[rows[i]]``; lit where
     ``lit[l, i − lit_from]``) into the block's columns ``i − start`` of ``visibility``: 1, then 0
     where a shadow ray cast in packets of 16 is occluded; lights without shadows count their lit
     hits as visible."""
+    sx, sy, sz = shift[0], shift[1], shift[2]  # read once (see packets.pack_lane)
     for k in range(light_position.shape[0]):
         for i in range(start, stop):
             visibility[k, i - start] = 1
@@ -204,8 +207,8 @@ def _block_visibility(fn, scene, address, iw, fw, null_origin, points, ng, error
             j = rows[i]
             ox, oy, oz, dx, dy, dz, tf = shadows.shadow_ray(
                 points[j, 0], points[j, 1], points[j, 2], ng[j, 0], ng[j, 1], ng[j, 2], error[j],
-                lx, ly, lz, light_short[k], gamma)
-            packets.pack_lane(fw, lanes, ox, oy, oz, dx, dy, dz, tf, null_origin)
+                lx, ly, lz, light_short[k], gamma, sx, sy, sz)
+            packets.pack_lane(fw, lanes, ox, oy, oz, dx, dy, dz, tf, null_origin, sx, sy, sz)
             lane_column[lanes] = i - start
             lanes += 1
             if lanes == 16:
@@ -221,8 +224,8 @@ def _cached_kernels(fingerprint):
     files (the light passes and the models, the shadow ray, the packets, the Phong normal), which
     numba's cache does not track (``raylab.shading.kernels`` does the same for its kernels)."""
     @njit(**JIT)
-    def shadowed_colour_kernel(fn, scene, flags, scratch, null_origin, points, ng, error, rows, base, direct, lit,
-                               light_position, light_short, light_shadows, gamma, out, sel, tested, visible):
+    def shadowed_colour_kernel(fn, scene, flags, scratch, null_origin, shift, points, ng, error, rows, base, direct,
+                               lit, light_position, light_short, light_shadows, gamma, out, sel, tested, visible):
         """``out[sel[i]] = clip(base[i] + Σ_l v_l(i) · direct[l, i], 0, 1)`` with ``v_l(i)`` the
         visibility of light ``l`` from ``points[rows[i]]`` (1 where the light is not shadowed or
         its term cannot light), block by block. ``tested[l]`` += the shadow rays cast,
@@ -235,19 +238,19 @@ def _cached_kernels(fingerprint):
         visibility = np.ones((direct.shape[0], BLOCK), direct.dtype)
         for start in range(0, m, BLOCK):
             stop = min(m, start + BLOCK)
-            _block_visibility(fn, scene, address, iw, fw, null_origin, points, ng, error, rows, lit, 0, start, stop,
-                              light_position, light_short, light_shadows, gamma, visibility, lane_column, occluded,
-                              tested, visible)
+            _block_visibility(fn, scene, address, iw, fw, null_origin, shift, points, ng, error, rows, lit, 0, start,
+                              stop, light_position, light_short, light_shadows, gamma, visibility, lane_column,
+                              occluded, tested, visible)
             for i in range(start, stop):
                 kernels.shadowed_sum_row(base, direct, visibility, i, i - start, out, sel[i])
         return True
 
     @njit(**JIT)
-    def shade_kernel(fn, scene, flags, scratch, null_origin, rows, raw, points, ng, error, face, u, v, prim, raw_u,
-                     raw_v, geom, directions, two_side, face_offset, vertices, face_extent, vertex_normals, faces,
-                     face_normals, wo, wo_step, wo_from_rays, prms, light_flags, codes, signs, bases, zero_one,
-                     light_position, light_short, light_shadows, gamma, soa, rays, work, lit_scratch, terms, out, tested,
-                     visible):
+    def shade_kernel(fn, scene, flags, scratch, null_origin, shift, world_error, rows, raw, points, ng, error, face,
+                     u, v, prim, raw_u, raw_v, geom, directions, two_side, face_offset, vertices, face_extent,
+                     vertex_normals, faces, face_normals, wo, wo_step, wo_from_rays, prms, light_flags, codes, signs,
+                     bases, zero_one, light_position, light_short, light_shadows, gamma, soa, rays, work, lit_scratch,
+                     terms, out, tested, visible):
         """The Phong hits ``rows`` lit, shadowed and summed into ``out[rows[i]]``, block by block:
         with ``raw``, the block's hits refined first from Embree's answers (``prim``, ``geom``,
         ``raw_u``, ``raw_v``: :func:`raylab.trace.hits.hit_point`, the refinement's statement) into
@@ -258,11 +261,14 @@ def _cached_kernels(fingerprint):
         side's constants (``kernels.light_run``: ``prms[g]``, ...), into the block's base, direct
         and lit rows; then the block's shadow rays (:func:`_block_visibility`) and its sums.
         ``tested[l]`` += the shadow rays cast, ``visible[l]`` += the lit hits light ``l``
-        reaches. False if ``scratch`` is misaligned."""
+        reaches. ``shift``, ``world_error``: the tracer's traced frame (``raylab.trace.rebase``),
+        which the shadow rays are packed in and the refinement's bound is measured in. False if
+        ``scratch`` is misaligned."""
         fingerprint  # noqa: B018 - in the cache key (see _cached_kernels)
         if not packets.start_packets(scratch, flags):
             return False
         fw, iw, address, lane_column, occluded = _packet_views(scratch)
+        sx, sy, sz = shift[0], shift[1], shift[2]  # the tracer's (the refinement's bound is the traced frame's)
         zero = zero_one[0]  # the shading dtype's (a frame may have no light: no prms[g, 0])
         one = zero_one[1]
         m = rows.shape[0]
@@ -287,7 +293,8 @@ def _cached_kernels(fingerprint):
                     r = rows[i]
                     c = i - start
                     f = face_offset[geom[r]] + prim[r]
-                    a, b, x, y, z, e = hit_point(faces, vertices, face_extent, gamma, f, raw_u[r], raw_v[r])
+                    a, b, x, y, z, e = hit_point(faces, vertices, face_extent, gamma, sx, sy, sz, world_error, f,
+                                                 raw_u[r], raw_v[r])
                     block_points[c, 0] = x
                     block_points[c, 1] = y
                     block_points[c, 2] = z
@@ -329,9 +336,9 @@ def _cached_kernels(fingerprint):
                 kernels.light_run(soa, rays, hi - lo, wo_from_rays, zero, one, prms[g], light_flags[g], codes[g],
                                   bases[g], work, lit_scratch, terms, base, direct, lit, lo)
                 lo = hi
-            _block_visibility(fn, scene, address, iw, fw, null_origin, p_, ng_, error_, at, lit, 0, 0, stop - start,
-                              light_position, light_short, light_shadows, gamma, visibility, lane_column, occluded,
-                              tested, visible)
+            _block_visibility(fn, scene, address, iw, fw, null_origin, shift, p_, ng_, error_, at, lit, 0, 0,
+                              stop - start, light_position, light_short, light_shadows, gamma, visibility, lane_column,
+                              occluded, tested, visible)
             for c in range(stop - start):
                 kernels.shadowed_sum_row(base, direct, visibility, c, c, out, hits_here[c])
         return True
@@ -361,14 +368,14 @@ def shadowed_colour_fused(frame, base, direct, lit, source, rows, sel, out):
     if not _band_casts_alone(frame) or base.shape[0] == 0:
         return shadows.shadowed_colour(frame, base, direct, lit, source, rows, sel, out)
     fl = frame.fused_lights
-    fn, scene, flags, null_origin = frame.tracer.engine.occlusion_entry()
+    fn, scene, flags, null_origin, shift = frame.tracer.engine.occlusion_entry()
     points, ng, error = source
     n_lights = direct.shape[0]
     tested = np.zeros(n_lights, np.int64)
     visible = np.zeros(n_lights, np.int64)
     with frame.timer("shadow"):
         ok = _shadowed_colour_kernel(
-            fn, scene, flags, packets.packet_scratch(), null_origin, np.ascontiguousarray(points),
+            fn, scene, flags, packets.packet_scratch(), null_origin, shift, np.ascontiguousarray(points),
             np.ascontiguousarray(ng), np.ascontiguousarray(error), np.ascontiguousarray(rows, dtype=np.int64),
             np.ascontiguousarray(base), np.ascontiguousarray(direct), np.ascontiguousarray(lit), fl.position,
             fl.short, fl.shadows, OFFSET_GAMMA, out, np.ascontiguousarray(sel, dtype=np.int64), tested, visible)
@@ -410,7 +417,7 @@ def _shade_phong_fused(frame, hits, directions, rows, out, view):
     if rows.size == 0:
         return
     fs, fl, tracer = frame.fused_shading, frame.fused_lights, frame.tracer
-    fn, scene, flags, null_origin = tracer.engine.occlusion_entry()
+    fn, scene, flags, null_origin, shift = tracer.engine.occlusion_entry()
     directions = np.ascontiguousarray(directions)
     if frame.scene.light_model.local_viewer:
         wo, wo_step, from_rays = (directions if view is None else np.ascontiguousarray(view)), 1, True
@@ -428,7 +435,8 @@ def _shade_phong_fused(frame, hits, directions, rows, out, view):
     answers = (hits.prim, hits.u, hits.v) if raw else (np.empty(0, np.int32), np.empty(0, np.float32),
                                                        np.empty(0, np.float32))
     ok = _shade_kernel(
-        fn, scene, flags, packets.packet_scratch(), null_origin, rows, raw, *refined, *answers, hits.geom, directions,
+        fn, scene, flags, packets.packet_scratch(), null_origin, shift, shift_error(shift), rows, raw, *refined,
+        *answers, hits.geom, directions,
         frame.scene.light_model.two_side, tracer.face_offset, tracer.vertices, tracer.face_extent,
         tracer.vertex_normals, tracer.faces, tracer.face_normals, wo, wo_step, from_rays, fs.prms, fs.flags, fs.codes,
         fs.signs, fs.bases, np.array([0, 1], dtype), fl.position, fl.short, fl.shadows, OFFSET_GAMMA,

@@ -21,10 +21,11 @@ from raylab import numerics
 from raylab.jit import njit
 from raylab.numerics import JIT, JIT_PART, check3, unit
 from raylab.trace import OFFSET_GAMMA, error_bound, offset_origins
+from raylab.trace.rebase import shift_error
 
-__all__ = ["count_lit", "put_rows", "shadow_ray", "shadow_rays", "shadow_visibility", "shadowed_colour",
-           "shadowed_colour_compiled", "shadowed_colour_numpy", "shadowed_sum_compiled", "shadowed_sum_numpy",
-           "shadow_source", "tangent_plane_points"]
+__all__ = ["count_lit", "light_short", "put_rows", "shadow_ray", "shadow_rays", "shadow_visibility",
+           "shadowed_colour", "shadowed_colour_compiled", "shadowed_colour_numpy", "shadowed_sum_compiled",
+           "shadowed_sum_numpy", "shadow_source", "tangent_plane_points"]
 
 
 def tangent_plane_points(vertices, faces, vertex_normals, face, u, v, points):
@@ -88,7 +89,7 @@ def shadow_source(frame, hits, directions, sel):
         points[move] = tangent_plane_points(tracer.vertices, tracer.faces, tracer.vertex_normals, hits.face[r],
                                             hits.u[r], hits.v[r], points[move])
         error = error.copy()
-        error[move] = error_bound(points[move], error[move] / OFFSET_GAMMA)
+        error[move] = error_bound(points[move], error[move] / OFFSET_GAMMA, tracer.shift)
     return (points, hits.ng[sel], error), np.arange(sel.size)
 
 
@@ -148,6 +149,7 @@ def shadow_visibility(frame, points, ng, error, light, index):
     stops short of a positional light by the light position's own error bound.
     """
     position = np.asarray(light.position[:3], dtype=np.float64)
+    shift = frame.tracer.shift
     if light.position[3] == 0.0:
         points, ng, error = points[index], ng[index], error[index]
         directions = np.broadcast_to(unit(position), points.shape)
@@ -155,15 +157,16 @@ def shadow_visibility(frame, points, ng, error, light, index):
         tfar = np.full(points.shape[0], np.inf)
     else:  # compiled: origins pushed past the error bound, stopping short of the light
         n = index.shape[0]
-        # float32 origins where only Embree reads them (it casts float32: the same rounding, half the
-        # memory); the walk through transparent occluders continues from them in float64, and exact
-        # spheres take them unrounded (a float32 origin could fall back inside the sphere it left)
-        exact64 = frame.plan.transparent_objects or len(frame.tracer.spheres) > 0
+        # float32 origins where only Embree reads them in world coordinates (it casts float32: the
+        # same rounding, half the memory); the walk through transparent occluders continues from
+        # them in float64, exact spheres take them unrounded (a float32 origin could fall back
+        # inside the sphere it left), and a shifted tracer rounds them in its traced frame
+        exact64 = frame.plan.transparent_objects or len(frame.tracer.spheres) > 0 or shift.any()
         origins = np.empty((n, 3), np.float64 if exact64 else np.float32)
         directions, tfar = np.empty((n, 3), np.float32), np.empty(n, np.float32)
         shadow_rays(np.ascontiguousarray(points), np.ascontiguousarray(ng), np.ascontiguousarray(error),
-                    np.asarray(index, dtype=np.int64), position, max(abs(float(x)) for x in position),
-                    OFFSET_GAMMA, origins, directions, tfar)
+                    np.asarray(index, dtype=np.int64), position, light_short(position, shift), OFFSET_GAMMA,
+                    shift, origins, directions, tfar)
     occluded = frame.tracer.occluded(origins, directions, tfar=tfar, kind="shadow", threads=frame.ray_threads,
                                      log=frame.ray_log)
     if not frame.plan.transparent_objects:
@@ -208,13 +211,24 @@ def _transmitted_visibility(frame, origins, directions, tfar):
     return vis
 
 
+def light_short(position, shift) -> float:
+    """``‖L − shift‖∞ + shift_error(shift) / γ`` of a positional light ``L`` ((3,) world): its
+    magnitude in the traced frame (``raylab.trace.rebase``) and the float64 rounding of world
+    coordinates, the light's share of a shadow ray's stop (:func:`shadow_ray`; ``‖L‖∞`` without
+    a shift)."""
+    return float(np.max(np.abs(np.asarray(position, dtype=np.float64) - shift))) + shift_error(shift) / OFFSET_GAMMA
+
+
 @njit(inline="always", **JIT_PART)
-def shadow_ray(px, py, pz, nx, ny, nz, e, lx, ly, lz, light_short, gamma):
+def shadow_ray(px, py, pz, nx, ny, nz, e, lx, ly, lz, light_short, gamma, sx, sy, sz):
     """The shadow ray toward a positional light ``L`` from ``p`` (geometric normal ``ng``, error
     bound ``e``), float64 ``(origin, direction, tfar)``: origin = p + sign(ng·(L − p)) · e · ng
     (sign +1 where ng·(L − p) >= 0); direction = L − origin; tfar = 1 − short / |direction| with
-    short = γ (‖L‖∞ + ‖origin‖∞), 0 when |direction| <= short. The one statement of the rule:
-    :func:`shadow_rays` and the fused band pipeline (``raylab.render.fused``) call it."""
+    short = γ (light_short + ‖origin − s‖∞), 0 when |direction| <= short, ``s = (sx, sy, sz)`` the
+    tracer's shift (the float32 rounding of the segment's end is the traced frame's,
+    ``raylab.trace.rebase``; ``light_short`` = ‖L − s‖∞ and the world coordinates' rounding,
+    :func:`light_short`). The one statement of the rule: :func:`shadow_rays` and the fused band
+    pipeline (``raylab.render.fused``) call it."""
     s = (lx - px) * nx + (ly - py) * ny + (lz - pz) * nz
     push = (1.0 if s >= 0.0 else -1.0) * e
     ox = px + push * nx
@@ -223,9 +237,9 @@ def shadow_ray(px, py, pz, nx, ny, nz, e, lx, ly, lz, light_short, gamma):
     dx = lx - ox
     dy = ly - oy
     dz = lz - oz
-    ax = abs(ox)
-    ay = abs(oy)
-    az = abs(oz)
+    ax = abs(ox - sx)
+    ay = abs(oy - sy)
+    az = abs(oz - sz)
     mag = ax if ax > 0.0 else 0.0  # a NaN component is skipped
     mag = ay if ay > mag else mag
     mag = az if az > mag else mag
@@ -235,9 +249,10 @@ def shadow_ray(px, py, pz, nx, ny, nz, e, lx, ly, lz, light_short, gamma):
 
 
 @njit(**JIT)
-def shadow_rays(points, ng, error, index, light, light_short, gamma, origins, directions, tfar):
-    """Shadow rays toward a positional light from the points ``index`` (:func:`shadow_ray` each;
-    float32 out, for Embree)."""
+def shadow_rays(points, ng, error, index, light, light_short, gamma, shift, origins, directions, tfar):
+    """Shadow rays toward a positional light from the points ``index`` (:func:`shadow_ray` each,
+    the tracer's ``shift``; world origins, directions and tfar out, float32 for Embree or
+    float64)."""
     check3(points)
     check3(ng)
     check3(origins)
@@ -245,7 +260,8 @@ def shadow_rays(points, ng, error, index, light, light_short, gamma, origins, di
     for i in range(index.shape[0]):
         j = index[i]
         ox, oy, oz, dx, dy, dz, tf = shadow_ray(points[j, 0], points[j, 1], points[j, 2], ng[j, 0], ng[j, 1],
-                                                ng[j, 2], error[j], light[0], light[1], light[2], light_short, gamma)
+                                                ng[j, 2], error[j], light[0], light[1], light[2], light_short, gamma,
+                                                shift[0], shift[1], shift[2])
         origins[i, 0] = ox
         origins[i, 1] = oy
         origins[i, 2] = oz

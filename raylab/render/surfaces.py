@@ -376,7 +376,8 @@ def _shade_object(frame, obj, side, hits, directions, sel, out, view=None):
         normals = unit(obj.analytic.normal(p_obj).astype(np.float64) @ obj.normal_matrix.T)
         # shadow rays leave the true surface too (the inscribed mesh would shadow its own facets),
         # pushed past the mesh where it rises above that surface (the torus's saddle: speckles)
-        source = (points, normals, error_bound(points, hits.error[sel] / OFFSET_GAMMA) + obj.mesh_rise)
+        source = (points, normals,
+                  error_bound(points, hits.error[sel] / OFFSET_GAMMA, frame.tracer.shift) + obj.mesh_rise)
         rows = np.arange(sel.size)
         base, direct, lit = frame.execution.lighting(
             frame, obj, side, points, normals,

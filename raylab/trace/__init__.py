@@ -13,6 +13,8 @@ error bound each secondary ray is offset by).
 - :mod:`raylab.trace.packets`: ``rtcIntersect16`` / ``rtcOccluded16`` from numba kernels on the
   Embree library inside the embreex wheel, tested against the first;
 - :mod:`raylab.trace.rays`: the float32 rays Embree takes and the rule that makes any ray safe;
+- :mod:`raylab.trace.rebase`: the traced frame, world coordinates less a per-scene shift, where
+  Embree's float32 vertices and ray origins keep the scene's precision far from the origin;
 - :mod:`raylab.trace.hits`: the hit record, its refinement and the ray offsets;
 - :mod:`raylab.trace.spheres`: exact spheres, intersected in float64 beside Embree's meshes (the
   objects shaded ``exact`` whose shape is a sphere), with their own error bound.

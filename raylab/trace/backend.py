@@ -24,9 +24,11 @@ COHERENT_KINDS = frozenset({"primary", "shadow", "transmission"})
 class Backend(Protocol):
     """One Embree scene behind :class:`raylab.trace.Tracer`.
 
-    ``rays(origins, directions, tfar)`` gives a batch as this backend casts it (its own
-    conversion; every degenerate ray a null ray, ``raylab.trace.rays.ray_or_null``), and
-    ``intersect`` / ``occluded`` take that batch, or float32 rays already made safe
+    Its meshes are in the tracer's traced frame (world coordinates less the tracer's ``shift``,
+    ``raylab.trace.rebase``). ``rays(origins, directions, tfar)`` gives a batch of world rays as
+    this backend casts it (its own conversion to the traced frame; every degenerate ray a null
+    ray, ``raylab.trace.rays.ray_or_null``), and ``intersect`` / ``occluded`` take that batch, or,
+    with ``recorded=True``, float32 rays already made safe in the traced frame
     (``raylab.trace.rays.float32_rays``: a recorded batch re-cast).
     """
 
@@ -37,11 +39,11 @@ class Backend(Protocol):
     def rays(self, origins, directions, tfar) -> tuple:
         """The batch ``(origins, directions, tfar)`` as :meth:`intersect` and :meth:`occluded` take it."""
 
-    def intersect(self, rays, *, tile_width, threads, coherent) -> tuple:
+    def intersect(self, rays, *, tile_width, threads, coherent, recorded=False) -> tuple:
         """Closest hits ``(t, prim, geom, u, v)``: float32 ``t`` (inf on a miss), int32 ids (−1 on
         a miss), float32 barycentrics ``p = (1 − u − v) v0 + u v1 + v v2``."""
 
-    def occluded(self, rays, *, threads, coherent) -> np.ndarray:
+    def occluded(self, rays, *, threads, coherent, recorded=False) -> np.ndarray:
         """(n,) bool: True where something lies on the segment ``(0, tfar)``."""
 
     def close(self) -> None:

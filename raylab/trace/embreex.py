@@ -19,18 +19,20 @@ RAYS_PER_CHUNK = 4096
 
 
 class EmbreexBackend:
-    """An ``embreex`` scene of float32 meshes (``(vertices (V, 3) float32, faces (F, 3) int32)``);
-    ``threads``: the default threads per batch; ``null_origin``: where null rays start."""
+    """An ``embreex`` scene of float32 meshes (``(vertices (V, 3) float32, faces (F, 3) int32)``,
+    in the traced frame); ``threads``: the default threads per batch; ``null_origin``: where null
+    rays start; ``shift``: the traced frame's origin, subtracted from the rays' (``rebase``)."""
 
     name = "embreex"
     float32_copies = True  # rays() makes the float32 safe copies a recording keeps
 
-    def __init__(self, meshes, *, threads: int, null_origin: np.ndarray):
+    def __init__(self, meshes, *, threads: int, null_origin: np.ndarray, shift: np.ndarray):
         from embreex import rtcore_scene
         from embreex.mesh_construction import TriangleMesh
 
         self.threads = threads
         self.null_origin = null_origin
+        self.shift = shift
         self._scene = rtcore_scene.EmbreeScene(robust=True)
         self._meshes = [TriangleMesh(self._scene, v, f) for v, f in meshes]
         # Commit now (embreex commits on the first run) so that threads never race it.
@@ -38,8 +40,9 @@ class EmbreexBackend:
             self._scene.run(np.zeros((1, 3), np.float32), np.ones((1, 3), np.float32), query="OCCLUDED")
 
     def rays(self, origins, directions, tfar):
-        """float32 copies, degenerate rays made null (embreex takes float32 arrays only)."""
-        return float32_rays(origins, directions, tfar, self.null_origin)
+        """float32 copies in the traced frame, degenerate rays made null (embreex takes float32
+        arrays only)."""
+        return float32_rays(origins, directions, tfar, self.null_origin, self.shift)
 
     def _chunks(self, n: int, threads=None):
         parts = min(threads or self.threads, max(1, n // RAYS_PER_CHUNK))
@@ -62,13 +65,13 @@ class EmbreexBackend:
         with ThreadPoolExecutor(len(chunks)) as pool:
             return list(pool.map(work, chunks))
 
-    def intersect(self, rays, *, tile_width=None, threads=None, coherent=True):
+    def intersect(self, rays, *, tile_width=None, threads=None, coherent=True, recorded=False):
         parts = self._run(rays, False, threads)
         keys = ("u", "v", "tfar", "primID", "geomID")
         out = parts[0] if len(parts) == 1 else {k: np.concatenate([p[k] for p in parts]) for k in keys}
         return out["tfar"], out["primID"], out["geomID"], out["u"], out["v"]
 
-    def occluded(self, rays, *, threads=None, coherent=True):
+    def occluded(self, rays, *, threads=None, coherent=True, recorded=False):
         parts = self._run(rays, True, threads)
         return (parts[0] if len(parts) == 1 else np.concatenate(parts)) == 0
 

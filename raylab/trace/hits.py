@@ -7,13 +7,17 @@ convention, pinned by a test), and its geometric normal is the float64 unit face
 order, counter-clockwise = front).
 
 Self-intersection is bounded, not guessed (Wächter & Binder 2019; pbrt-v4 §6.8.6): a hit
-carries an error bound ``ε_p = γ · (‖p‖∞ + extent∞(triangle))`` with ``γ = 16 · 2⁻²⁴``, which
-covers the float32 rounding of the origin (``‖p‖∞ · 2⁻²⁴`` per coordinate) and Embree's float32
-intersection error, which scales with the vertex coordinates relative to the ray origin
-(``γ = 1 · 2⁻²⁴`` already passes the 100,000-ray no-rehit tests at 1e-3, 1 and 1e4 scales and
-1e4 from the origin; 16 is the safety margin). A secondary ray starts at ``p + ε_p · ng`` on the
-side it leaves from (:func:`offset_origins`); shadow rays stop ``ε_light`` short of the light.
-No fixed epsilon appears anywhere.
+carries an error bound ``ε_p = γ · (‖p − s‖∞ + extent∞(triangle)) + γ₆₄ ‖s‖∞`` with
+``γ = 16 · 2⁻²⁴``, ``s`` the tracer's shift (Embree traces ``x − s``, the traced frame of
+``raylab.trace.rebase``: float32 rounds there, so the bound is measured there) and
+``γ₆₄ = 2⁻⁴⁶`` (the float64 world coordinates' rounding, ``rebase.shift_error``; 0 without a
+shift). It covers the float32 rounding of the origin (``‖p − s‖∞ · 2⁻²⁴`` per coordinate) and
+Embree's float32 intersection error, which scales with the vertex coordinates relative to the
+ray origin (``γ = 1 · 2⁻²⁴`` already passes the 100,000-ray no-rehit tests at 1e-3, 1 and 1e4
+scales and 1e4 from the origin; 16 is the safety margin; they also hold 1e5 and 1e7 from the
+origin, and 1e9 from it for a plane 2e-3 wide, where the world term is needed). A secondary
+ray starts at ``p + ε_p · ng`` on the side it leaves from (:func:`offset_origins`); shadow rays
+stop ``ε_light`` short of the light. No fixed epsilon appears anywhere.
 
 ``refine`` and ``phong_normals`` are the compiled statements of that refinement and of the
 interpolated vertex normal (``raylab.shading.interpolation.phong_normals`` is its numpy twin).
@@ -29,6 +33,7 @@ import numpy as np
 
 from raylab.jit import njit, numba_module, prange
 from raylab.numerics import JIT, dot, max_abs
+from raylab.trace.rebase import shift_error
 
 __all__ = [
     "OFFSET_GAMMA",
@@ -65,9 +70,13 @@ def block_range(n, b):
     return lo, min(n, lo + step)
 
 
-def error_bound(points: np.ndarray, extent: np.ndarray | float) -> np.ndarray:
-    """Per-point absolute error bound ``γ (‖p‖∞ + extent)`` of hit positions, (n,) float64."""
-    return OFFSET_GAMMA * (max_abs(points) + extent)
+def error_bound(points: np.ndarray, extent: np.ndarray | float, shift: np.ndarray) -> np.ndarray:
+    """Per-point absolute error bound ``γ (‖p − shift‖∞ + extent) + shift_error(shift)`` of hit
+    positions, (n,) float64 (``shift``: the tracer's, where Embree's float32 coordinates are
+    centred, ``raylab.trace.rebase``)."""
+    if not shift.any():
+        return OFFSET_GAMMA * (max_abs(points) + extent)
+    return OFFSET_GAMMA * (max_abs(points - shift) + extent) + shift_error(shift)
 
 
 def offset_origins(points, ng, directions, bound) -> np.ndarray:
@@ -130,10 +139,11 @@ def empty_hits(n: int) -> Hits:
     )
 
 
-def refine_hits(t, prim, geom, u, v, face_offset, faces, vertices, face_normals, face_extent) -> Hits:
+def refine_hits(t, prim, geom, u, v, face_offset, faces, vertices, face_normals, face_extent, shift) -> Hits:
     """The :class:`Hits` of a backend's answers (``t, prim, geom, u, v``) on the meshes given by
     ``face_offset`` (per object), ``faces``, ``vertices``, ``face_normals``, ``face_extent``
-    (the tracer's concatenated float64 meshes): refined on numba's threads for large batches."""
+    (the tracer's concatenated float64 meshes, world coordinates) traced less ``shift``: refined
+    on numba's threads for large batches."""
     n = t.shape[0]
     hits = Hits(
         t=np.empty(n),
@@ -150,7 +160,7 @@ def refine_hits(t, prim, geom, u, v, face_offset, faces, vertices, face_normals,
     parallel = n >= PARALLEL_REFINE_FROM and numba_module().get_num_threads() > 1  # (a band: its own thread)
     (refine_parallel if parallel else refine)(
         t, hits.prim, hits.geom, u, v, face_offset, faces, vertices,
-        face_normals, face_extent, OFFSET_GAMMA,
+        face_normals, face_extent, OFFSET_GAMMA, shift, shift_error(shift),
         hits.t, hits.position, hits.ng, hits.u, hits.v, hits.face, hits.error,
     )
     return hits
@@ -166,35 +176,38 @@ def _corner_weights(faces, f, u, v):
 
 
 @njit(inline="always", **JIT)
-def hit_point(faces, vertices, face_extent, gamma, f, u, v):
+def hit_point(faces, vertices, face_extent, gamma, sx, sy, sz, world_error, f, u, v):
     """A hit on face ``f`` at Embree's barycentrics ``u``, ``v``, refined in float64:
     ``(u, v, x, y, z, error)`` with ``(x, y, z) = (1 − u − v) v0 + u v1 + v v2`` and
-    ``error = γ (‖p‖∞ + face_extent[f])``; the one statement of the refinement, which
-    :func:`refine` and the fused band pipeline (``raylab.render.fused``) call."""
+    ``error = γ (‖p − s‖∞ + face_extent[f]) + world_error`` (``s = (sx, sy, sz)`` the tracer's
+    shift, ``world_error = rebase.shift_error(s)``: the module docstring's bound); the one
+    statement of the refinement, which :func:`refine` and the fused band pipeline
+    (``raylab.render.fused``) call."""
     a, b, c, i0, i1, i2 = _corner_weights(faces, f, u, v)
     x = c * vertices[i0, 0] + a * vertices[i1, 0] + b * vertices[i2, 0]
     y = c * vertices[i0, 1] + a * vertices[i1, 1] + b * vertices[i2, 1]
     z = c * vertices[i0, 2] + a * vertices[i1, 2] + b * vertices[i2, 2]
     mag = 0.0
-    if abs(x) > mag:
-        mag = abs(x)
-    if abs(y) > mag:
-        mag = abs(y)
-    if abs(z) > mag:
-        mag = abs(z)
-    return a, b, x, y, z, gamma * (mag + face_extent[f])
+    if abs(x - sx) > mag:
+        mag = abs(x - sx)
+    if abs(y - sy) > mag:
+        mag = abs(y - sy)
+    if abs(z - sz) > mag:
+        mag = abs(z - sz)
+    return a, b, x, y, z, gamma * (mag + face_extent[f]) + world_error
 
 
 @njit(**JIT)
-def refine(t, prim, geom, u, v, face_offset, faces, vertices, face_normals, face_extent, gamma,
+def refine(t, prim, geom, u, v, face_offset, faces, vertices, face_normals, face_extent, gamma, shift, world_error,
            t_out, position, ng, uu, vv, face_out, error):
     """Refined hits of Embree's answers (the formula is the module docstring's).
 
     Row ``i`` hits face ``f = face_offset[geom] + prim`` (``prim < 0``: a miss, written
     ``t = inf``, ``face = -1`` and zeros); ``position = (1 − u − v) v0 + u v1 + v v2`` in float64,
-    ``ng`` the face normal, ``error = γ (‖position‖∞ + face_extent[f])``.
+    ``ng`` the face normal, ``error = γ (‖position − shift‖∞ + face_extent[f]) + world_error``.
     """
     n = t.shape[0]
+    sx, sy, sz = shift[0], shift[1], shift[2]
     for i in range(n):
         p = prim[i]
         if p < 0:
@@ -208,7 +221,7 @@ def refine(t, prim, geom, u, v, face_offset, faces, vertices, face_normals, face
             error[i] = 0.0
             continue
         f = face_offset[geom[i]] + p
-        a, b, x, y, z, e = hit_point(faces, vertices, face_extent, gamma, f, u[i], v[i])
+        a, b, x, y, z, e = hit_point(faces, vertices, face_extent, gamma, sx, sy, sz, world_error, f, u[i], v[i])
         position[i, 0] = x
         position[i, 1] = y
         position[i, 2] = z
@@ -222,15 +235,15 @@ def refine(t, prim, geom, u, v, face_offset, faces, vertices, face_normals, face
 
 
 @njit(parallel=True, **JIT)
-def refine_parallel(t, prim, geom, u, v, face_offset, faces, vertices, face_normals, face_extent, gamma,
-                    t_out, position, ng, uu, vv, face_out, error):
+def refine_parallel(t, prim, geom, u, v, face_offset, faces, vertices, face_normals, face_extent, gamma, shift,
+                    world_error, t_out, position, ng, uu, vv, face_out, error):
     """``refine`` over row blocks on numba's threads (for large batches)."""
     for b in prange(PARALLEL_BLOCKS):
         lo, hi = block_range(t.shape[0], b)
         if lo < hi:
             refine(t[lo:hi], prim[lo:hi], geom[lo:hi], u[lo:hi], v[lo:hi], face_offset, faces, vertices,
-                   face_normals, face_extent, gamma, t_out[lo:hi], position[lo:hi], ng[lo:hi], uu[lo:hi],
-                   vv[lo:hi], face_out[lo:hi], error[lo:hi])
+                   face_normals, face_extent, gamma, shift, world_error, t_out[lo:hi], position[lo:hi], ng[lo:hi],
+                   uu[lo:hi], vv[lo:hi], face_out[lo:hi], error[lo:hi])
 
 
 @njit(inline="always", **JIT)

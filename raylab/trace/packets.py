@@ -303,14 +303,16 @@ _RAY_ERRORS = {
 
 
 @njit(inline="always", nogil=True, cache=True)
-def _lane_ray(of, ostep, df, tfar, has_tfar, null_origin, sanitise, j):  # pragma: no cover - numba
+def _lane_ray(of, ostep, df, tfar, has_tfar, null_origin, shift, sanitise, j):  # pragma: no cover - numba
     """Ray ``j`` as float32 ``(ox, oy, oz, dx, dy, dz, tfar)``: origin ``j * ostep`` of ``of``
-    (``ostep`` 0: one origin shared by every ray), direction ``j`` of ``df``, ``tfar[j]`` (inf
-    without), each rounded to float32 as ``astype`` rounds. With ``sanitise``, a degenerate ray
+    (``ostep`` 0: one origin shared by every ray) less ``shift`` (the traced frame,
+    ``raylab.trace.rebase``), direction ``j`` of ``df``, ``tfar[j]`` (inf without), each rounded
+    to float32 as ``astype`` rounds. With ``sanitise``, a degenerate ray
     becomes the null ray from ``null_origin`` (``raylab.trace.rays.ray_or_null``, the rule of
     ``pack_rays``), so the packets need no separate conversion or validation pass."""
     k = 3 * j * ostep
-    ox, oy, oz = np.float32(of[k]), np.float32(of[k + 1]), np.float32(of[k + 2])
+    ox, oy, oz = (np.float32(of[k] - shift[0]), np.float32(of[k + 1] - shift[1]),
+                  np.float32(of[k + 2] - shift[2]))
     dx, dy, dz = np.float32(df[3 * j]), np.float32(df[3 * j + 1]), np.float32(df[3 * j + 2])
     tj = np.float32(tfar[j]) if has_tfar else np.float32(np.inf)
     if sanitise:
@@ -352,23 +354,23 @@ def _edge_lanes(idx, iw, first, stride, x0, y0, n, width, height):  # pragma: no
 
 
 @njit(nogil=True, cache=True)
-def _pack_partial(fw, idx, of, ostep, df, tfar, has_tfar, null_origin, sanitise):  # pragma: no cover - numba
+def _pack_partial(fw, idx, of, ostep, df, tfar, has_tfar, null_origin, shift, sanitise):  # pragma: no cover - numba
     """org, dir, tfar of a partial packet (``_lane_ray``); inactive lanes copy lane 0 (always active)."""
     for lane in range(16):
         j = idx[lane] if idx[lane] >= 0 else idx[0]
         q = 16 + lane
         fw[q], fw[q + 16], fw[q + 32], fw[q + 64], fw[q + 80], fw[q + 96], fw[q + 128] = _lane_ray(
-            of, ostep, df, tfar, has_tfar, null_origin, sanitise, j)
+            of, ostep, df, tfar, has_tfar, null_origin, shift, sanitise, j)
 
 
 @njit(nogil=True, cache=True)
-def _recast(fn1, scene, scratch, one_addr, i, of, ostep, df, tfar, has_tfar, null_origin, sanitise,
+def _recast(fn1, scene, scratch, one_addr, i, of, ostep, df, tfar, has_tfar, null_origin, shift, sanitise,
             t, prim, geom, u, v, ngf, want_ng):  # pragma: no cover
     """Cast ray i alone (rtcIntersect1 with NULL arguments, as embreex) and store its hit."""
     iw = scratch.view(np.int32)
     fw = scratch.view(np.float32)
     fw[_ONE], fw[_ONE + 1], fw[_ONE + 2], fw[_ONE + 4], fw[_ONE + 5], fw[_ONE + 6], fw[_ONE + 8] = _lane_ray(
-        of, ostep, df, tfar, has_tfar, null_origin, sanitise, i)
+        of, ostep, df, tfar, has_tfar, null_origin, shift, sanitise, i)
     iw[_ONE + 17] = -1  # primID
     iw[_ONE + 18] = -1  # geomID
     fn1(scene, one_addr, np.uint64(0))
@@ -401,7 +403,7 @@ def _tile(p, tiles_x, width, height, n):  # pragma: no cover - numba
 
 
 @njit(inline="always", nogil=True, cache=True)
-def _pack_full(fw, iw, first, stride, of, ostep, df, tfar, has_tfar, null_origin, sanitise,
+def _pack_full(fw, iw, first, stride, of, ostep, df, tfar, has_tfar, null_origin, shift, sanitise,
                reset_ids):  # pragma: no cover - numba
     """The 16 rays of a whole packet into its SoA lanes (``_lane_ray`` each); with ``reset_ids``
     (intersection queries) the hit's primID and geomID lanes are reset to invalid, because
@@ -412,7 +414,7 @@ def _pack_full(fw, iw, first, stride, of, ostep, df, tfar, has_tfar, null_origin
             q = 16 + 4 * r + c
             j = row + c
             fw[q], fw[q + 16], fw[q + 32], fw[q + 64], fw[q + 80], fw[q + 96], fw[q + 128] = _lane_ray(
-                of, ostep, df, tfar, has_tfar, null_origin, sanitise, j)
+                of, ostep, df, tfar, has_tfar, null_origin, shift, sanitise, j)
             if reset_ids:
                 iw[q + 17 * 16] = -1  # primID = RTC_INVALID_GEOMETRY_ID
                 iw[q + 18 * 16] = -1  # geomID
@@ -421,7 +423,7 @@ def _pack_full(fw, iw, first, stride, of, ostep, df, tfar, has_tfar, null_origin
 @njit(nogil=True, cache=True)
 def _intersect_kernel(
     fn, fn1, scene, query_flags, scratch, p_begin, p_end, width,
-    origins, ostep, directions, tfar, has_tfar, null_origin, sanitise, t, prim, geom, u, v, ng, want_ng,
+    origins, ostep, directions, tfar, has_tfar, null_origin, shift, sanitise, t, prim, geom, u, v, ng, want_ng,
 ):  # pragma: no cover - numba
     """Cast packets [p_begin, p_end) with rtcIntersect16; -1 if scratch is misaligned,
     else the number of rays cast again alone.
@@ -463,11 +465,11 @@ def _intersect_kernel(
                 for lane in range(16):
                     iw[lane] = -1
                 restore = False
-            _pack_full(fw, iw, first, stride, of, ostep, df, tfar, has_tfar, null_origin, sanitise, True)
+            _pack_full(fw, iw, first, stride, of, ostep, df, tfar, has_tfar, null_origin, shift, sanitise, True)
         else:
             _edge_lanes(idx, iw, first, stride, x0, y0, n, width, height)
             restore = True
-            _pack_partial(fw, idx, of, ostep, df, tfar, has_tfar, null_origin, sanitise)
+            _pack_partial(fw, idx, of, ostep, df, tfar, has_tfar, null_origin, shift, sanitise)
             for lane in range(16):
                 iw[16 + 17 * 16 + lane] = -1
                 iw[16 + 18 * 16 + lane] = -1
@@ -505,14 +507,14 @@ def _intersect_kernel(
                     if iw[q + 18 * 16] != -1 and (hu <= band or hv <= band or one - hu - hv <= band):
                         recast += 1
                         _recast(fn1, scene, scratch, one_addr, first + r * stride + c, of, ostep, df, tfar,
-                                has_tfar, null_origin, sanitise, t, prim, geom, u, v, ngf, want_ng)
+                                has_tfar, null_origin, shift, sanitise, t, prim, geom, u, v, ngf, want_ng)
     return recast
 
 
 @njit(nogil=True, cache=True)
 def _occluded_kernel(
     fn, scene, query_flags, scratch, p_begin, p_end, width,
-    origins, ostep, directions, tfar, has_tfar, null_origin, sanitise, hit,
+    origins, ostep, directions, tfar, has_tfar, null_origin, shift, sanitise, hit,
 ):  # pragma: no cover - numba
     """Cast packets [p_begin, p_end) (laid out as in _intersect_kernel) with rtcOccluded16.
 
@@ -545,11 +547,11 @@ def _occluded_kernel(
                 for lane in range(16):
                     iw[lane] = -1
                 restore = False
-            _pack_full(fw, iw, first, stride, of, ostep, df, tfar, has_tfar, null_origin, sanitise, False)
+            _pack_full(fw, iw, first, stride, of, ostep, df, tfar, has_tfar, null_origin, shift, sanitise, False)
         else:
             _edge_lanes(idx, iw, first, stride, x0, y0, n, width, height)
             restore = True
-            _pack_partial(fw, idx, of, ostep, df, tfar, has_tfar, null_origin, sanitise)
+            _pack_partial(fw, idx, of, ostep, df, tfar, has_tfar, null_origin, shift, sanitise)
         fn(valid_addr, scene, ray_addr, args_addr)
         for r in range(4):
             row = first + r * stride
@@ -574,13 +576,16 @@ def start_packets(scratch, query_flags):  # pragma: no cover - numba
 
 
 @njit(inline="always", nogil=True, cache=True)
-def pack_lane(fw, lane, ox, oy, oz, dx, dy, dz, tf, null_origin):  # pragma: no cover - numba
-    """Ray ``lane`` (0-15) of the next packet, rounded to float32 as ``astype`` rounds and made
-    the null ray where degenerate (``ray_or_null``, the rule of every other batch); ``fw``: the
-    scratch's float32 view."""
+def pack_lane(fw, lane, ox, oy, oz, dx, dy, dz, tf, null_origin, sx, sy, sz):  # pragma: no cover - numba
+    """Ray ``lane`` (0-15) of the next packet, its world origin moved to the traced frame (less
+    the shift ``(sx, sy, sz)``, ``raylab.trace.rebase``), rounded to float32 as ``astype`` rounds
+    and made the null ray where degenerate (``ray_or_null``, the rule of every other batch);
+    ``fw``: the scratch's float32 view. (The shift comes as three numbers, read once by the
+    caller: loads from an array inside the packing loop measured 9% slower fused shading.)"""
     q = 16 + lane
     fw[q], fw[q + 16], fw[q + 32], fw[q + 64], fw[q + 80], fw[q + 96], fw[q + 128] = ray_or_null(
-        np.float32(ox), np.float32(oy), np.float32(oz), np.float32(dx), np.float32(dy), np.float32(dz),
+        np.float32(ox - sx), np.float32(oy - sy), np.float32(oz - sz),
+        np.float32(dx), np.float32(dy), np.float32(dz),
         np.float32(tf), null_origin)
 
 
@@ -609,15 +614,17 @@ def packet_scratch() -> np.ndarray:
 
 
 # --- argument checks ----------------------------------------------------------------------
-def _check_rays(origins, directions, tfar, tile_width, threads, null_origin=None):
+def _check_rays(origins, directions, tfar, tile_width, threads, null_origin=None, shift=None):
     """Validate one batch; returns (origins, origin step, directions, tfar or dummy, has_tfar,
-    width, null origin, sanitise).
+    width, null origin, shift, sanitise).
 
     Without ``null_origin``: float32 (n, 3) origins and directions, float32 tfar, every value
     checked (one pass) and refused with a ValueError. With ``null_origin`` (3,): the tracer's
     rays, float32 or float64, origins (n, 3) or one shared (1, 3) row, tfar of either dtype; their
     values are not checked but made safe lane by lane while packing (``_lane_ray``: a degenerate
-    ray is cast as the null ray from ``null_origin``), so Embree never sees a NaN either way.
+    ray is cast as the null ray from ``null_origin``), so Embree never sees a NaN either way;
+    ``shift`` (3,) float64 (None: 0) is subtracted from their origins as they are packed (the
+    traced frame, ``raylab.trace.rebase``; ``null_origin`` is in that frame).
     """
     floats = (np.float32,) if null_origin is None else (np.float32, np.float64)
     arrays = []
@@ -660,15 +667,25 @@ def _check_rays(origins, directions, tfar, tile_width, threads, null_origin=None
         code = _validate_rays(origins, directions, tfar_arr, has_tfar)
         if code:
             raise ValueError(_RAY_ERRORS[code])
-        return origins, 1, directions, tfar_arr, has_tfar, width, _NO_NULL_ORIGIN, False
+        if shift is not None:
+            raise ValueError("shift is for the tracer's batches (with null_origin) only")
+        return origins, 1, directions, tfar_arr, has_tfar, width, _NO_NULL_ORIGIN, _NO_SHIFT, False
     null = np.asarray(null_origin)
     if null.dtype != np.float32 or null.shape != (3,) or not np.isfinite(null).all():
         raise ValueError(f"null_origin must be a finite float32 (3,) point, got {null_origin!r}")
-    return origins, 0 if shared else 1, directions, tfar_arr, has_tfar, width, null, True
+    if shift is None:
+        shift = _NO_SHIFT
+    elif not (isinstance(shift, np.ndarray) and shift.dtype == np.float64 and shift.shape == (3,)
+              and np.isfinite(shift).all()):
+        raise ValueError(f"shift must be a finite float64 (3,) point, got {shift!r}")
+    return origins, 0 if shared else 1, directions, tfar_arr, has_tfar, width, null, shift, True
 
 
 #: The null origin of strict batches (never used: their rays are checked instead).
 _NO_NULL_ORIGIN = np.zeros(3, dtype=np.float32)
+
+#: The shift of batches traced in the coordinates they are given in.
+_NO_SHIFT = np.zeros(3)
 
 
 def _packet_count(n, width):
@@ -800,7 +817,7 @@ class PacketScene:
         return np.uint64(self._scene)
 
     def intersect(self, origins, directions, tfar=None, *, tile_width=None, threads=1, coherent=True,
-                  null_origin=None, geometric_normals=True):
+                  null_origin=None, shift=None, geometric_normals=True):
         """Closest hit of each ray (``rtcIntersect16``).
 
         Parameters
@@ -829,6 +846,9 @@ class PacketScene:
             0`` or NaN) is packed as a null ray from this point (outside the scene), so it
             reports a miss. What ``raylab.trace.rays.pack_rays`` then a strict call would
             give, without the conversion and validation passes over the batch.
+        shift : (3,) float64 or None
+            With ``null_origin`` only: subtracted from every origin (in float64) before it is
+            rounded, the traced frame of ``raylab.trace.rebase`` (None: 0).
         geometric_normals : bool
             False: ``ng`` is not unpacked (the tracer computes its own face normals) and
             None is returned in its place.
@@ -862,8 +882,8 @@ class PacketScene:
         Embree 4 API, ``rtcIntersect16``, ``RTCRayHit16``, ``RTCIntersectArguments``.
         """
         scene = self._handle()
-        o, ostep, d, tf, has_tfar, width, null, sanitise = _check_rays(origins, directions, tfar, tile_width,
-                                                                     threads, null_origin)
+        o, ostep, d, tf, has_tfar, width, null, shift, sanitise = _check_rays(
+            origins, directions, tfar, tile_width, threads, null_origin, shift)
         n = d.shape[0]
         t = np.empty(n, dtype=np.float32)
         prim = np.empty(n, dtype=np.int32)
@@ -875,18 +895,18 @@ class PacketScene:
         fns = (self._emb.intersect16, self._emb.intersect1)
         _run_chunks(
             _intersect_kernel, fns, scene, flags, _packet_count(n, width),
-            int(threads), width, (o, ostep, d, tf, has_tfar, null, sanitise, t, prim, geom, u, v, ng,
+            int(threads), width, (o, ostep, d, tf, has_tfar, null, shift, sanitise, t, prim, geom, u, v, ng,
                                   bool(geometric_normals)),
         )
         return t, prim, geom, u, v, (ng if geometric_normals else None)
 
     def occluded(self, origins, directions, tfar=None, *, tile_width=None, threads=1, coherent=True,
-                 null_origin=None):
+                 null_origin=None, shift=None):
         """Whether anything lies on each ray segment ``(0, tfar)`` (``rtcOccluded16``).
 
         Parameters
         ----------
-        origins, directions, tfar, tile_width, threads, null_origin
+        origins, directions, tfar, tile_width, threads, null_origin, shift
             As in ``intersect``.
         coherent : bool
             ``RTC_RAY_QUERY_FLAG_COHERENT`` (True: fastest for shadow rays from hits kept
@@ -908,14 +928,14 @@ class PacketScene:
         Embree 4 API, ``rtcOccluded16``, ``RTCRay16``, ``RTCOccludedArguments``.
         """
         scene = self._handle()
-        o, ostep, d, tf, has_tfar, width, null, sanitise = _check_rays(origins, directions, tfar, tile_width,
-                                                                     threads, null_origin)
+        o, ostep, d, tf, has_tfar, width, null, shift, sanitise = _check_rays(
+            origins, directions, tfar, tile_width, threads, null_origin, shift)
         n = d.shape[0]
         hit = np.empty(n, dtype=np.bool_)
         flags = _RTC_RAY_QUERY_FLAG_COHERENT if coherent else _RTC_RAY_QUERY_FLAG_INCOHERENT
         _run_chunks(
             _occluded_kernel, (self._emb.occluded16,), scene, flags, _packet_count(n, width),
-            int(threads), width, (o, ostep, d, tf, has_tfar, null, sanitise, hit),
+            int(threads), width, (o, ostep, d, tf, has_tfar, null, shift, sanitise, hit),
         )
         return hit
 
@@ -946,35 +966,40 @@ class PacketScene:
 
 
 class PacketBackend:
-    """The ``packets`` backend (``raylab.trace.backend.Backend``) on a :class:`PacketScene`: the
-    tracer's batches as they come (float32 or float64, one shared origin or one per ray), each
-    lane rounded and, if degenerate, made the null ray from ``null_origin`` as it is packed."""
+    """The ``packets`` backend (``raylab.trace.backend.Backend``) on a :class:`PacketScene` (of
+    meshes in the traced frame): the tracer's batches as they come (float32 or float64, one
+    shared origin or one per ray, world coordinates), each lane moved to the traced frame (less
+    ``shift``), rounded and, if degenerate, made the null ray from ``null_origin`` as it is
+    packed."""
 
     name = "packets"
     float32_copies = False  # rays() passes the arrays on: a recording needs its own float32 copies
 
-    def __init__(self, meshes, *, threads: int, null_origin: np.ndarray):
+    def __init__(self, meshes, *, threads: int, null_origin: np.ndarray, shift: np.ndarray):
         self._scene = PacketScene(meshes, robust=True)
         self.threads = threads
         self.null_origin = null_origin
+        self.shift = shift
 
     def rays(self, origins, directions, tfar):
         """The arrays as given (no pass over them: the packing converts and checks each lane)."""
         return tracer_rays(origins, directions, tfar)
 
-    def intersect(self, rays, *, tile_width=None, threads=None, coherent=True):
+    def intersect(self, rays, *, tile_width=None, threads=None, coherent=True, recorded=False):
         t, prim, geom, u, v, _ = self._scene.intersect(
             *rays, tile_width=tile_width, threads=threads or self.threads, coherent=coherent,
-            null_origin=self.null_origin, geometric_normals=False)  # the tracer takes its own face normals
+            null_origin=self.null_origin, shift=None if recorded else self.shift,
+            geometric_normals=False)  # the tracer takes its own face normals
         return t, prim, geom, u, v
 
-    def occluded(self, rays, *, threads=None, coherent=True):
+    def occluded(self, rays, *, threads=None, coherent=True, recorded=False):
         return self._scene.occluded(*rays, threads=threads or self.threads, coherent=coherent,
-                                    null_origin=self.null_origin)
+                                    null_origin=self.null_origin, shift=None if recorded else self.shift)
 
     def occlusion_entry(self):
-        """:meth:`PacketScene.occlusion_entry` and this backend's null origin (``ray_or_null``)."""
-        return (*self._scene.occlusion_entry(), self.null_origin)
+        """:meth:`PacketScene.occlusion_entry`, this backend's null origin (``ray_or_null``) and
+        shift (the traced frame: :func:`pack_lane` subtracts it)."""
+        return (*self._scene.occlusion_entry(), self.null_origin, self.shift)
 
     def close(self) -> None:
         self._scene.close()

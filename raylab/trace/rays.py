@@ -6,6 +6,11 @@ whose origin is not finite, or whose ``tfar <= 0`` or NaN, is replaced by the *n
 ``tfar = 0`` from a point outside the scene's bounds, so it reaches nothing. Both packings call
 it: :func:`pack_rays` (the float32 copy the embreex backend and the recorded batches take) and
 the packet kernels, which apply it to each lane as they pack it (``raylab.trace.packets``).
+
+Both take the rays in world coordinates and hand Embree the traced frame's
+(``raylab.trace.rebase``): each origin has the tracer's ``shift`` subtracted in float64 before it
+is rounded to float32 (``float32(o − shift)``; directions and ``tfar`` do not change). A shift of
+0 gives the very bits of a plain rounding.
 """
 
 from __future__ import annotations
@@ -43,17 +48,18 @@ def tracer_rays(origins, directions, tfar):
     return np.ascontiguousarray(origins), np.ascontiguousarray(directions), tfar
 
 
-def float32_rays(origins, directions, tfar, null_origin):
-    """float32 C-contiguous rays ``(origins (n, 3), directions (n, 3), tfar (n,))``, each
-    degenerate ray made the null ray from ``null_origin`` (:func:`ray_or_null`), in one compiled
-    pass (:func:`pack_rays`) over :func:`tracer_rays`' arrays."""
+def float32_rays(origins, directions, tfar, null_origin, shift):
+    """float32 C-contiguous rays ``(origins (n, 3), directions (n, 3), tfar (n,))`` in the traced
+    frame (origins ``float32(o − shift)``, ``shift`` (3,) float64), each degenerate ray made the
+    null ray from ``null_origin`` (:func:`ray_or_null`), in one compiled pass (:func:`pack_rays`)
+    over :func:`tracer_rays`' arrays."""
     origins, directions, tfar = tracer_rays(origins, directions, tfar)
     n = directions.shape[0]
     o32 = np.empty((n, 3), np.float32)
     d32 = np.empty((n, 3), np.float32)
     t32 = np.empty(n, np.float32)
     pack_rays(origins, 0 if origins.shape[0] == 1 else 1, directions,
-              np.zeros(1) if tfar is None else tfar, tfar is not None, null_origin, o32, d32, t32)
+              np.zeros(1) if tfar is None else tfar, tfar is not None, null_origin, shift, o32, d32, t32)
     return o32, d32, t32
 
 
@@ -83,11 +89,12 @@ def _pack_ray(ox, oy, oz, dx, dy, dz, tf, null_origin, i, o32, d32, t32):
 
 
 @njit(**JIT)
-def pack_rays(origins, origin_step, directions, tfar, tfar_given, null_origin, o32, d32, t32):
-    """float32 rays for Embree; a degenerate ray (non-finite or zero direction, non-finite origin,
-    tfar <= 0 or NaN) becomes a null ray from ``null_origin`` (outside the scene), direction +z,
-    tfar 0: it reaches nothing. The origin, direction and tfar are rounded to float32 first,
-    then tested. ``origin_step`` is 0 when every ray shares ``origins[0]``."""
+def pack_rays(origins, origin_step, directions, tfar, tfar_given, null_origin, shift, o32, d32, t32):
+    """float32 rays for Embree, origins in the traced frame (``float32(o − shift)``); a degenerate
+    ray (non-finite or zero direction, non-finite origin, tfar <= 0 or NaN) becomes a null ray
+    from ``null_origin`` (outside the scene, traced frame), direction +z, tfar 0: it reaches
+    nothing. The origin, direction and tfar are rounded to float32 first, then tested.
+    ``origin_step`` is 0 when every ray shares ``origins[0]``."""
     check3(origins)
     check3(directions)
     check3(o32)
@@ -97,15 +104,16 @@ def pack_rays(origins, origin_step, directions, tfar, tfar_given, null_origin, o
     if n == 0:
         return
     if origin_step == 0:  # one origin: its rounding is invariant
-        sx = np.float32(origins[0, 0])
-        sy = np.float32(origins[0, 1])
-        sz = np.float32(origins[0, 2])
+        sx = np.float32(origins[0, 0] - shift[0])
+        sy = np.float32(origins[0, 1] - shift[1])
+        sz = np.float32(origins[0, 2] - shift[2])
         for i in range(n):
             _pack_ray(sx, sy, sz, np.float32(directions[i, 0]), np.float32(directions[i, 1]),
                       np.float32(directions[i, 2]), np.float32(tfar[i]) if tfar_given else inf, null_origin, i,
                       o32, d32, t32)
     else:
         for i in range(n):
-            _pack_ray(np.float32(origins[i, 0]), np.float32(origins[i, 1]), np.float32(origins[i, 2]),
+            _pack_ray(np.float32(origins[i, 0] - shift[0]), np.float32(origins[i, 1] - shift[1]),
+                      np.float32(origins[i, 2] - shift[2]),
                       np.float32(directions[i, 0]), np.float32(directions[i, 1]), np.float32(directions[i, 2]),
                       np.float32(tfar[i]) if tfar_given else inf, null_origin, i, o32, d32, t32)

@@ -25,6 +25,7 @@ from raylab import runtime
 from raylab.trace.backend import COHERENT_KINDS
 from raylab.trace.hits import Hits, empty_hits, phong_normals, refine_hits
 from raylab.trace.rays import float32_rays, tracer_rays
+from raylab.trace.rebase import traced_shift
 from raylab.trace.spheres import ExactSpheres, occluded_spheres, sphere_hits
 
 __all__ = ["BACKENDS", "RayLog", "Tracer", "packets_available"]
@@ -46,7 +47,8 @@ class RayLog:
     """What one frame cast: rays per kind, and (when ``recording`` is a list) every batch.
 
     ``recording`` receives each batch as ``(query, origins, directions, tfar, tile_width, kind)``,
-    float32 rays as given to Embree (``raylab.trace.rays.float32_rays``), so a benchmark can
+    float32 rays as given to Embree (``raylab.trace.rays.float32_rays``: origins in the traced
+    frame, less the tracer's ``shift``), so a benchmark can
     re-cast the very same rays (:meth:`Tracer.cast_only`). Bands of one frame log from several
     threads: the counts are taken under a lock.
     """
@@ -83,6 +85,10 @@ class Tracer:
         The backend actually used.
     spheres : ExactSpheres
         The exact spheres (empty when none).
+    shift : (3,) float64
+        The traced frame's origin (:func:`raylab.trace.rebase.traced_shift` of the meshes'
+        bounds): Embree holds the vertices and takes the ray origins less it, in float32; the
+        queries take and give world coordinates.
     """
 
     def __init__(self, meshes, *, threads: int | None = None, backend: str = "auto", spheres=()):
@@ -118,8 +124,10 @@ class Tracer:
             self.face_normals = np.where(length[:, None] > 0, normal / length[:, None], 0.0)
         high = self.vertices.max(axis=0) if len(self.vertices) else np.zeros(3)
         low = self.vertices.min(axis=0) if len(self.vertices) else np.zeros(3)
-        #: where null rays start: outside the bounds, so that a zero-length ray touches nothing
-        self.null_origin = (high + np.maximum(1.0, high - low)).astype(np.float32)
+        self.shift = traced_shift(low, high)
+        #: where null rays start, in the traced frame: outside the bounds, so that a zero-length ray
+        #: touches nothing
+        self.null_origin = ((high - self.shift) + np.maximum(1.0, high - low)).astype(np.float32)
         self.face_extent = (
             np.max(np.abs(corners - corners.mean(axis=1, keepdims=True)), axis=(1, 2))
             if len(corners)
@@ -128,7 +136,8 @@ class Tracer:
         #: the object index of each mesh in the Embree scene (its geomID), when that differs from it
         self.mesh_geom = np.array([g for g in range(len(meshes)) if g not in exact], dtype=np.int32)
         float_meshes = [
-            (np.ascontiguousarray(meshes[g][0], dtype=np.float32), np.ascontiguousarray(meshes[g][1], dtype=np.int32))
+            (np.ascontiguousarray(np.asarray(meshes[g][0], dtype=np.float64) - self.shift, dtype=np.float32),
+             np.ascontiguousarray(meshes[g][1], dtype=np.int32))
             for g in self.mesh_geom
         ]
         if not exact:
@@ -137,7 +146,8 @@ class Tracer:
             from raylab.trace.packets import PacketBackend as backend_type
         else:
             from raylab.trace.embreex import EmbreexBackend as backend_type
-        self._backend = backend_type(float_meshes, threads=self.threads, null_origin=self.null_origin)
+        self._backend = backend_type(float_meshes, threads=self.threads, null_origin=self.null_origin,
+                                     shift=self.shift)
 
     @property
     def engine(self):
@@ -152,7 +162,7 @@ class Tracer:
         if log is not None:
             if log.recording is not None:
                 recorded = rays if self._backend.float32_copies else float32_rays(origins, directions, tfar,
-                                                                                  self.null_origin)
+                                                                                  self.null_origin, self.shift)
                 log.recording.append((query, *recorded, tile_width, kind))
             log.count(kind, rays[1].shape[0])
         return rays
@@ -163,7 +173,8 @@ class Tracer:
 
         Parameters
         ----------
-        origins : (n, 3) or (3,) float — ray origins (cast to float32 for Embree).
+        origins : (n, 3) or (3,) float — ray origins, world coordinates (less ``shift``, cast to float32
+            for Embree).
         directions : (n, 3) float — directions (need not be unit; ``t`` is in their units).
         tfar : (n,) float, optional — upper bound on ``t`` (default inf).
         kind : str — what the rays are (their counter in ``log``; sets Embree's coherence flag).
@@ -192,7 +203,7 @@ class Tracer:
                 return Hits(t=t, hit=prim >= 0, position=None, ng=None, u=u, v=v, prim=np.asarray(prim, np.int32),
                             geom=np.asarray(geom, np.int32), face=None, error=None)
             hits = refine_hits(t, prim, geom, u, v, self.face_offset, self.faces, self.vertices,
-                               self.face_normals, self.face_extent)
+                               self.face_normals, self.face_extent, self.shift)
         if len(self.spheres) and n:
             sphere_hits(self.spheres, *tracer_rays(origins, directions, tfar), hits)
         return hits
@@ -239,12 +250,14 @@ class Tracer:
         def cast(batch):
             query, o32, d32, tf32, tile_width, kind = batch
             coherent = kind in COHERENT_KINDS
-            # the frame's casting path, on rays already float32 and safe: no conversion, no check
+            # the frame's casting path, on rays already float32, safe and in the traced frame: no
+            # conversion, no check
             if query == "intersect":
                 self._backend.intersect((o32, d32, tf32), tile_width=tile_width, threads=threads_per_batch,
-                                        coherent=coherent)
+                                        coherent=coherent, recorded=True)
             else:
-                self._backend.occluded((o32, d32, tf32), threads=threads_per_batch, coherent=coherent)
+                self._backend.occluded((o32, d32, tf32), threads=threads_per_batch, coherent=coherent,
+                                       recorded=True)
 
         def worker():
             for k in tasks:

@@ -66,20 +66,28 @@ def _compare(hc, doc, moved, tol, max_fraction, shading):
 
 @pytest.mark.parametrize("shading", SHADING)
 def test_translated_1e5(hc, shading):
-    """At |x| = 1e5 a float32 (Embree's vertices, ray origins) has a spacing of 2^-7 = 0.0078.
+    """1e5 from the origin the image is the origin's, to float32 image rounding.
 
-    Derivation of the tolerance: vertices and origins move by up to 0.0039 (half a spacing), so
-    hit points, normals (exact mode: p - centre on a unit ball) and light directions are off by
-    up to ~0.01, and shading (|dI/dn| <= kd + ks·shininess·... ~ 1) by about 0.01 on a smooth
-    surface. Stable pixels must agree within 0.03; silhouette and shadow-edge pixels can flip
-    (the edge itself moves by 0.004 units, 1/25 of a pixel here), at most 15% of the image
-    (measured: 3% flat, 29% of pixels differ by > 1e-4 but < 0.03 in the smooth modes).
-    Shading runs in float64 here: float32 shading at 1e5 would cancel p - light to 0.0078 too,
-    which is the same bound, so both precisions are tested.
+    At |x| = 1e5 a float32 has a spacing of 2^-7 = 0.0078: traced in world coordinates, vertices
+    and origins moved by up to half of it and the hit error bound grew to 16 · 2^-24 · 1e5 = 0.095,
+    so silhouettes, the floor's far edge and the shadow's edge moved (main before the traced
+    frame: 11-19 pixels of 1024 differed by more than 0.03, up to 0.56). The tracer traces the
+    scene less its shift (``raylab.trace.rebase``): 1e5 is a multiple of the shift's grid here
+    (8, the power of two at least the floor's width 6), so the traced float32 numbers are the
+    origin's up to the float64 rounding of x + 1e5 (1.5e-11), which can flip a float32 rounding
+    only within 1.5e-11 of a rounding boundary; shading stays in world coordinates, where float64
+    carries 1e5 to 1.5e-11 and a directional light and non-local viewer read no position. So
+    every pixel agrees within 1e-6 (float32 image rounding: 6e-8), but for at most 3 where a ray
+    through an edge met a flipped ulp (generous: ~100 edge pixels, each 1e-5 of a pixel's width
+    at risk). Measured: all 1024 within 3e-8 in every mode and precision.
     """
     for precision in ("float64", "float32"):
         doc = _unit_scene(hc, shading, precision)
-        _compare(hc, doc, _transformed(doc, offset=(1e5, 1e5, 1e5)), tol=0.03, max_fraction=0.05, shading=shading)
+        ref = hc.run(doc)
+        moved = hc.run(_transformed(doc, offset=(1e5, 1e5, 1e5)))
+        diff = np.abs(hc.check(moved) - hc.check(ref)).max(axis=-1)
+        assert np.count_nonzero(diff > 1e-6) <= 3, (precision, np.count_nonzero(diff > 1e-6), diff.max())
+        assert np.count_nonzero(moved.object_id != ref.object_id) <= 3, precision
 
 
 @pytest.mark.parametrize("scale", [1e-4, 1e4])

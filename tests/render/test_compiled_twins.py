@@ -47,7 +47,7 @@ def test_shadow_ray_kernel_matches_offset_origins():
     p = rng.normal(size=(1000, 3)) * 10 ** rng.uniform(-3, 4, size=(1000, 1))
     ng = rng.normal(size=(1000, 3))
     ng /= np.linalg.norm(ng, axis=1, keepdims=True)
-    err = error_bound(p, 0.1)
+    err = error_bound(p, 0.1, np.zeros(3))
     light = np.array([3.0, 40.0, -7.0])
     p[0] = light  # a point exactly at the light: tfar 0, no occlusion possible
     want_o = offset_origins(p, ng, light - p, err)
@@ -56,7 +56,8 @@ def test_shadow_ray_kernel_matches_offset_origins():
     short = OFFSET_GAMMA * (np.abs(light).max() + np.abs(want_o).max(axis=1))
     want_t = np.where(dist > short, 1 - short / np.where(dist > 0, dist, 1), 0.0)
     o, d, t = np.empty((1000, 3)), np.empty((1000, 3), np.float32), np.empty(1000, np.float32)
-    shadows.shadow_rays(p, ng, err, np.arange(1000), light, float(np.abs(light).max()), OFFSET_GAMMA, o, d, t)
+    shadows.shadow_rays(p, ng, err, np.arange(1000), light, float(np.abs(light).max()), OFFSET_GAMMA, np.zeros(3),
+                        o, d, t)
     np.testing.assert_allclose(o, want_o, rtol=1e-15)
     np.testing.assert_allclose(d, want_d.astype(np.float32), rtol=1e-6)
     np.testing.assert_allclose(t, want_t.astype(np.float32), rtol=1e-7)
@@ -64,12 +65,13 @@ def test_shadow_ray_kernel_matches_offset_origins():
     # a subset by index gives the same rows
     sub = np.array([5, 900, 17])
     o2, d2, t2 = np.empty((3, 3)), np.empty((3, 3), np.float32), np.empty(3, np.float32)
-    shadows.shadow_rays(p, ng, err, sub, light, float(np.abs(light).max()), OFFSET_GAMMA, o2, d2, t2)
+    shadows.shadow_rays(p, ng, err, sub, light, float(np.abs(light).max()), OFFSET_GAMMA, np.zeros(3), o2, d2, t2)
     np.testing.assert_array_equal(o2, o[sub])
     np.testing.assert_array_equal(t2, t[sub])
     # float32 origins (what Embree casts in opaque scenes) are the float64 ones rounded, the rest unchanged
     o3, d3, t3 = np.empty((1000, 3), np.float32), np.empty((1000, 3), np.float32), np.empty(1000, np.float32)
-    shadows.shadow_rays(p, ng, err, np.arange(1000), light, float(np.abs(light).max()), OFFSET_GAMMA, o3, d3, t3)
+    shadows.shadow_rays(p, ng, err, np.arange(1000), light, float(np.abs(light).max()), OFFSET_GAMMA, np.zeros(3),
+                        o3, d3, t3)
     np.testing.assert_array_equal(o3, o.astype(np.float32))
     np.testing.assert_array_equal(d3, d)
     np.testing.assert_array_equal(t3, t)
@@ -109,7 +111,8 @@ def test_pack_rays_edge_cases_match_a_per_ray_rule():
         for given in (True, False):
             origins = o[:1] if shared else o
             o32, d32, t32 = np.empty((n, 3), np.float32), np.empty((n, 3), np.float32), np.empty(n, np.float32)
-            pack_rays(origins, 0 if shared else 1, d, tf if given else np.zeros(1), given, null, o32, d32, t32)
+            pack_rays(origins, 0 if shared else 1, d, tf if given else np.zeros(1), given, null, np.zeros(3), o32, d32,
+                      t32)
             for i in range(n):
                 with np.errstate(over="ignore"):
                     oi, di = origins[0 if shared else i].astype(np.float32), d[i].astype(np.float32)
@@ -144,7 +147,7 @@ def test_shadow_rays_non_finite_inputs_follow_the_plain_loop():
     short0 = float(np.abs(light).max())
     index = np.arange(n)[::-1].copy()
     o, d, t = np.empty((n, 3)), np.empty((n, 3), np.float32), np.empty(n, np.float32)
-    shadows.shadow_rays(p, ng, err, index, light, short0, OFFSET_GAMMA, o, d, t)
+    shadows.shadow_rays(p, ng, err, index, light, short0, OFFSET_GAMMA, np.zeros(3), o, d, t)
     with np.errstate(all="ignore"):
         for i, j in enumerate(index):
             s = (light[0] - p[j, 0]) * ng[j, 0] + (light[1] - p[j, 1]) * ng[j, 1] + (light[2] - p[j, 2]) * ng[j, 2]

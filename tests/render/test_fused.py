@@ -98,6 +98,34 @@ def test_every_reference_render_is_identical_fused_and_unfused(case, monkeypatch
         assert not through_today, case.name
 
 
+def test_a_scene_far_from_the_origin_is_identical_fused_and_unfused(monkeypatch):
+    """1e5 from the origin the tracer is shifted (``raylab.trace.rebase``): the fused kernel refines
+    the hits with the traced frame's bound, packs its shadow rays less the shift and stops them
+    short by the traced frame's bound, as the unfused path does, so the frame is the unfused one
+    exactly (and it takes the fused path)."""
+    o = 1e5
+    doc = scene_doc([{"name": "floor", "shape": plane([6.0, 6.0]), "translate": [o, o, o]},
+                     {"name": "ball", "shape": {"type": "sphere", "radius": 0.5, "subdivisions": 4},
+                      "translate": [o, o + 0.5, o]}],
+                    [{"position": [o + 4.0, o + 0.9, o - 1.2, 1.0]}],
+                    camera=camera((o + 2.2, o + 0.35, o + 1.2), (o, o + 0.05, o), width=64, height=48),
+                    render={"backend": "packets", "threads": 1})
+    scene = scene_from_dict(doc, source="t")
+    geometry = SceneGeometry(scene, threads=1, backend="packets")
+    try:
+        assert np.array_equal(geometry.tracer.shift, [o, o, o])
+    finally:
+        geometry.close()
+    raw = []
+    real = fused.takes_raw_hits
+    with monkeypatch.context() as m:
+        m.setattr(fused, "takes_raw_hits", lambda frame: raw.append(real(frame)) or raw[-1])
+        a, b, through_today = _renders_both_ways(scene, monkeypatch, 1)
+    _same(a, b)
+    assert not through_today and a.stats["rays"]["shadow"] > 1000
+    assert raw and raw[0]  # every object Phong: the fused call refines the hits too, with the traced bound
+
+
 def test_the_fused_path_covers_only_what_it_can(monkeypatch):
     """The scene's conditions: the embreex backend, the numpy kernels, a directional light, a
     transparent object, an exact sphere each send a frame to today's path; recording the rays too."""
@@ -150,7 +178,7 @@ def test_the_fused_kernel_gives_todays_colours_and_counts(m, dtype):
             points[3 % n] = (0.0, 3.0, 0.0)  # at the first light
         ng = rng.normal(size=(n, 3))
         ng /= np.linalg.norm(ng, axis=1, keepdims=True)
-        error = error_bound(points, rng.uniform(0.0, 4.0, n))
+        error = error_bound(points, rng.uniform(0.0, 4.0, n), np.zeros(3))
         rows = rng.permutation(n)[:m].astype(np.int64)
         sel = rng.permutation(m + 5)[:m].astype(np.int64)
         base = rng.uniform(-0.3, 1.0, (m, 3))
@@ -269,7 +297,7 @@ def test_several_objects_materials_and_shading_modes_are_identical_fused(all_pho
     real = fused._shade_kernel
 
     def kernel(*args):
-        shaded.append(args[5].size)  # the rows lit in the call
+        shaded.append(args[7].size)  # the rows lit in the call (after the null origin, the shift, its error)
         return real(*args)
 
     with monkeypatch.context() as m:

@@ -438,7 +438,8 @@ def test_tracer_rays_cast_as_pack_rays_then_a_checked_call(sphere, shared, dtype
     o, d, tfar = _tracer_batch(rng, n, shared, dtype, tfar_dtype)
     o32, d32, t32 = np.empty((n, 3), np.float32), np.empty((n, 3), np.float32), np.empty(n, np.float32)
     tfar_in = np.zeros(1) if tfar is None else tfar.astype(np.float64)
-    pack_rays(o, 0 if shared else 1, d.astype(np.float64), tfar_in, tfar is not None, _NULL, o32, d32, t32)
+    pack_rays(o, 0 if shared else 1, d.astype(np.float64), tfar_in, tfar is not None, _NULL, np.zeros(3), o32, d32,
+              t32)
     assert np.isfinite(o32).all() and np.isfinite(d32).all()  # the checked call accepts them
     with ep.PacketScene([sphere]) as scene:
         for width, rows in ((20, slice(None)), (None, slice(0, 389))):
@@ -461,23 +462,35 @@ def test_tracer_rays_cast_as_pack_rays_then_a_checked_call(sphere, shared, dtype
     assert (hits[1] >= 0).sum() > n // 2  # and most others hit the sphere
 
 
+@pytest.mark.parametrize("shift", [(0.0, 0.0, 0.0), (1e5, -1e5, 3.0)])
 @pytest.mark.parametrize("shared", [False, True])
-def test_each_lane_is_packed_as_pack_rays_writes_it(shared):
+def test_each_lane_is_packed_as_pack_rays_writes_it(shared, shift):
     """What the kernels pack per lane (``_lane_ray``) is ``pack_rays``' ray, bit for bit: the
     rounding and the null ray in place of each degenerate one (which Embree would otherwise see:
-    a NaN, an infinite or a zero-length ray misses either way, so hits alone cannot tell)."""
+    a NaN, an infinite or a zero-length ray misses either way, so hits alone cannot tell); with
+    a shift, the origin is the float64 difference rounded, ``float32(o − shift)``, on both and
+    on the fused pipeline's own packing (``pack_lane``)."""
     from raylab.trace.rays import pack_rays
 
     rng = np.random.default_rng(11)
     n = 64
+    shift = np.array(shift)
     o, d, tfar = _tracer_batch(rng, n, shared, np.float64, np.float64)
+    o = o + shift  # the world rays of a scene moved by the shift
     o32, d32, t32 = np.empty((n, 3), np.float32), np.empty((n, 3), np.float32), np.empty(n, np.float32)
-    pack_rays(o, 0 if shared else 1, d, tfar, True, _NULL, o32, d32, t32)
-    lanes = np.array([ep._lane_ray(o.reshape(-1), 0 if shared else 1, d.reshape(-1), tfar, True, _NULL, True, j)
-                      for j in range(n)], dtype=np.float32)
+    pack_rays(o, 0 if shared else 1, d, tfar, True, _NULL, shift, o32, d32, t32)
+    lanes = np.array([ep._lane_ray(o.reshape(-1), 0 if shared else 1, d.reshape(-1), tfar, True, _NULL, shift,
+                                   True, j) for j in range(n)], dtype=np.float32)
     np.testing.assert_array_equal(lanes, np.column_stack([o32, d32, t32]))
-    with np.errstate(over="ignore"):  # 1e39 rounds to inf in float32, as meant
-        o_rows = np.broadcast_to(o, (n, 3)).astype(np.float32)
+    rows = np.broadcast_to(o, (n, 3))
+    fw = np.zeros(ep._SCRATCH_WORDS, np.float32)
+    packed = []
+    for j in range(n):
+        ep.pack_lane(fw, 0, *rows[j], *d[j], tfar[j], _NULL, *shift)
+        packed.append(fw[[16, 32, 48, 80, 96, 112, 144]].copy())
+    np.testing.assert_array_equal(np.array(packed), lanes)
+    with np.errstate(over="ignore", invalid="ignore"):  # 1e39 rounds to inf in float32, as meant
+        o_rows = (rows - shift).astype(np.float32)
     d_rows, t_rows = d.astype(np.float32), tfar.astype(np.float32)
     degenerate = ~(np.isfinite(o_rows).all(axis=1) & np.isfinite(d_rows).all(axis=1) & (d_rows != 0).any(axis=1)
                    & (t_rows > 0))
@@ -562,12 +575,12 @@ def test_scratch_alignment_checked_in_kernel(sphere):
     with ep.PacketScene([sphere]) as scene:
         code = ep._intersect_kernel(
             scene._emb.intersect16, scene._emb.intersect1, scene._handle(), 0, misaligned, 0, 1, 0,
-            o, 1, d, np.empty(1, np.float32), False, ep._NO_NULL_ORIGIN, False, *out, True)
+            o, 1, d, np.empty(1, np.float32), False, ep._NO_NULL_ORIGIN, ep._NO_SHIFT, False, *out, True)
         assert code == -1
         assert np.all(out[1] == 7)  # nothing was written: Embree was not called
         code = ep._intersect_kernel(
             scene._emb.intersect16, scene._emb.intersect1, scene._handle(), 0, words[: ep._SCRATCH_WORDS],
-            0, 1, 0, o, 1, d, np.empty(1, np.float32), False, ep._NO_NULL_ORIGIN, False, *out, True)
+            0, 1, 0, o, 1, d, np.empty(1, np.float32), False, ep._NO_NULL_ORIGIN, ep._NO_SHIFT, False, *out, True)
         assert code >= 0 and np.all(out[1] >= 0)
 
 

@@ -87,10 +87,15 @@ def test_object_ids_follow_creation_order():
 
 
 @pytest.mark.parametrize("backend", BACKENDS)
-@pytest.mark.parametrize("scale, shift", [(1.0, 0.0), (1.0, 1e4), (1e-3, 0.0), (1e-3, 1.0), (1e4, 0.0)])
+@pytest.mark.parametrize("scale, shift", [(1.0, 0.0), (1.0, 1e4), (1e-3, 0.0), (1e-3, 1.0), (1e4, 0.0),
+                                          (1.0, 1e5), (1.0, 1e7), (1e-3, 1e9)])
 def test_rays_leaving_a_surface_never_rehit_it(backend, scale, shift):
     """100,000 rays leave a tessellated plane (every direction of the upper hemisphere, grazing
-    included): with the error-bounded offset none hits the plane again."""
+    included): with the error-bounded offset none hits the plane again. Far from the origin the
+    plane is traced less the tracer's shift (``raylab.trace.rebase``), with a bound measured
+    there, 1e5 times smaller at 1e5 than float32's spacing: it must still never re-hit (and at
+    1e9 from a plane 2e-3 wide, the float64 world coordinates' rounding, 1.2e-7, is above the
+    traced frame's float32 term, 2e-9: the bound's world term covers it)."""
     rng = np.random.default_rng(7)
     n = 32
     g = np.linspace(-1, 1, n + 1)
@@ -119,7 +124,7 @@ def test_rays_leaving_a_surface_never_rehit_it(backend, scale, shift):
 
 def test_error_bound_scales_with_magnitude():
     p = np.array([[1.0, 0.0, 0.0], [1e4, 0.0, 0.0], [1e-3, 0.0, 0.0]])
-    bound = error_bound(p, 0.0)
+    bound = error_bound(p, 0.0, np.zeros(3))
     np.testing.assert_allclose(bound / p[:, 0], bound[0] / p[0, 0])
     # and it is above float32 rounding of the point (2^-24 relative) by a margin
     assert np.all(bound > 8 * 2.0**-24 * p[:, 0])
@@ -153,7 +158,7 @@ def test_parallel_refinement_equals_serial():
     for kernel in (k.refine, k.refine_parallel):
         out = (np.empty(n), np.empty((n, 3)), np.empty((n, 3)), np.empty(n), np.empty(n), np.empty(n, np.int64), np.empty(n))
         kernel(*args, tracer.face_offset, tracer.faces, tracer.vertices, tracer.face_normals, tracer.face_extent,
-               1e-6, *out)
+               1e-6, np.array([3.0, -2.0, 1.0]), 1e-9, *out)
         outs.append(out)
     for a, b in zip(*outs):
         np.testing.assert_array_equal(a, b)
