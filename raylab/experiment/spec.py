@@ -112,7 +112,8 @@ _REQUIRED = object()
 #: - ``sweep``: a metric (default: the report's error metric) and the median time against the
 #:   levels of grid axis ``x``, one line per combination of the other axes; ``time`` is
 #:   ``"ratio"`` (time over the time of the variant's reference) or ``"seconds"``, of the
-#:   whole render or, with ``stage``, of one stage of the statistics (e.g. ``"shading"``);
+#:   whole render or, with ``stage``, of one stage of the statistics (e.g. ``"shading"``;
+#:   ``"shading+shadow"``: the fused pipeline's call, or an unfused frame's shading plus shadow);
 #:   ``fit_slope`` fits ``log metric = a + b log x`` per line (needs numeric levels);
 #:   ``x_values`` (a table level -> number) draws only those levels of ``x``, at those
 #:   positions (a named axis such as transparency's ``specimen`` swept one quantity at a

@@ -54,6 +54,7 @@ import numpy as np
 from raylab.jit import njit
 from raylab.numerics import JIT, JIT_PART
 from raylab.render import shadows, surfaces
+from raylab.render.timer import SHADING_AND_SHADOW
 from raylab.shading import kernels
 from raylab.shading.kernels import LightingGroup
 from raylab.trace import OFFSET_GAMMA
@@ -434,14 +435,15 @@ def _shade_phong_fused(frame, hits, directions, rows, out, view):
                                                                           hits.face, hits.u, hits.v)
     answers = (hits.prim, hits.u, hits.v) if raw else (np.empty(0, np.int32), np.empty(0, np.float32),
                                                        np.empty(0, np.float32))
-    ok = _shade_kernel(
-        fn, scene, flags, packets.packet_scratch(), null_origin, shift, shift_error(shift), rows, raw, *refined,
-        *answers, hits.geom, directions,
-        frame.scene.light_model.two_side, tracer.face_offset, tracer.vertices, tracer.face_extent,
-        tracer.vertex_normals, tracer.faces, tracer.face_normals, wo, wo_step, from_rays, fs.prms, fs.flags, fs.codes,
-        fs.signs, fs.bases, np.array([0, 1], dtype), fl.position, fl.short, fl.shadows, OFFSET_GAMMA,
-        np.empty((9, chunk), dtype), np.empty((3, chunk)), np.empty((4, chunk), dtype), np.empty((1, chunk), np.bool_),
-        np.empty((6, chunk), dtype), out, tested, visible)
+    with frame.timer(SHADING_AND_SHADOW):  # one call lights the hits and casts their shadow rays
+        ok = _shade_kernel(
+            fn, scene, flags, packets.packet_scratch(), null_origin, shift, shift_error(shift), rows, raw, *refined,
+            *answers, hits.geom, directions,
+            frame.scene.light_model.two_side, tracer.face_offset, tracer.vertices, tracer.face_extent,
+            tracer.vertex_normals, tracer.faces, tracer.face_normals, wo, wo_step, from_rays, fs.prms, fs.flags,
+            fs.codes, fs.signs, fs.bases, np.array([0, 1], dtype), fl.position, fl.short, fl.shadows, OFFSET_GAMMA,
+            np.empty((9, chunk), dtype), np.empty((3, chunk)), np.empty((4, chunk), dtype),
+            np.empty((1, chunk), np.bool_), np.empty((6, chunk), dtype), out, tested, visible)
     if not ok:
         raise RuntimeError("the fused shading kernel refused a misaligned scratch buffer")
     _count(frame, tested, visible)

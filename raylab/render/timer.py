@@ -25,11 +25,17 @@ from contextlib import contextmanager
 
 from raylab.jit import when_numba_imported
 
-__all__ = ["KERNEL_LOAD", "StageTimer", "compiler_clock", "compiler_seconds", "install", "stage_order"]
+__all__ = ["KERNEL_LOAD", "SHADING_AND_SHADOW", "StageTimer", "compiler_clock", "compiler_seconds", "install",
+           "stage_order"]
 
 #: The stage numba's one-time costs are booked to: loading or compiling a kernel signature the
 #: process has not used yet, starting numba's thread pool.
 KERNEL_LOAD = "kernel_load"
+
+#: The stage of the fused band pipeline's one compiled call (``raylab.render.fused``): it lights
+#: a block of hits and casts their shadow rays in one pass, so the time of the two cannot be told
+#: apart; an unfused frame books them as ``shading`` and ``shadow`` (docs/results.md).
+SHADING_AND_SHADOW = "shading+shadow"
 
 _local = threading.local()  # per thread: depth (nested lock acquisitions), since, clock
 _install_lock = threading.Lock()

@@ -15,7 +15,7 @@ import numpy as np
 
 from raylab.report import figures as F
 from raylab.output import json_float
-from raylab.report.run import Run
+from raylab.report.run import SHADING_AND_SHADOW, Run, stage_seconds
 
 __all__ = ["ANALYSES", "Analysis", "run_analysis"]
 
@@ -78,8 +78,7 @@ def sweep_analysis(run: Run, entry: dict[str, Any]) -> Analysis:
     positions, categorical = _positions(run, x_axis, entry.get("x_values"))
     others = [a for a in run.table.get("axes", []) if a != x_axis]
     stage = entry.get("stage")
-    time_col = f"seconds.{stage}" if stage else "seconds_median"
-    if stage and not any(time_col in r for r in run.rows):
+    if stage and not any(math.isfinite(stage_seconds(r, stage)) for r in run.rows):
         raise ValueError(f"no render stage {stage!r} in the table; stages: {run.stage_names()}")
     time_mode = entry.get("time", "ratio")
     machines = {r.get("machine") for r in run.rows}
@@ -95,8 +94,8 @@ def sweep_analysis(run: Run, entry: dict[str, Any]) -> Analysis:
         s = series.setdefault(key, {"level": [], "x": [], "metric": [], "seconds": [], "low": [], "high": [],
                                     "ratio": [], "ratio_low": [], "ratio_high": [], "variant": []})
         ref = run.by_name.get(str(r["reference"]), {})
-        ref_t = json_float(ref.get(time_col))
-        t = json_float(r.get(time_col))
+        ref_t = stage_seconds(ref, stage) if stage else json_float(ref.get("seconds_median"))
+        t = stage_seconds(r, stage) if stage else json_float(r.get("seconds_median"))
         lo = json_float(r["seconds_ci_low"]) if not stage else math.nan
         hi = json_float(r["seconds_ci_high"]) if not stage else math.nan
         s["variant"].append(r["variant"])
@@ -139,6 +138,9 @@ def sweep_analysis(run: Run, entry: dict[str, Any]) -> Analysis:
                     "two times of one worker, seconds of different machines do not compare)")
     caption += ("; bars: 95% interval of the median time" if not stage else
                 "; stage times are medians without an interval")
+    if stage == SHADING_AND_SHADOW:
+        caption += ("; shading+shadow: the fused pipeline's one call that lights the hits and casts their "
+                    "shadow rays, or an unfused frame's shading plus shadow stages")
     if slopes:
         caption += "; fitted log-log slopes: " + ", ".join(f"{k}: {v:.3g}" for k, v in slopes.items())
     if notes:

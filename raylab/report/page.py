@@ -18,7 +18,7 @@ from typing import Any
 from raylab.report import figures as F
 from raylab.report.html import Cell, document, esc, name_html, table_html
 from raylab.output import json_float
-from raylab.report.run import Run, RunFormatError, fmt, fmt_ms, metric_label
+from raylab.report.run import SHADING_AND_SHADOW, Run, RunFormatError, fmt, fmt_ms, metric_label
 
 __all__ = ["Built", "build_figures", "write_report"]
 
@@ -87,6 +87,13 @@ def _front(run: Run) -> Built:
     return Built("front", "front", "Error against time", fig, caption)
 
 
+#: What the stage of the fused pipeline's call means, said under the stage bars and the results table.
+FUSED_STAGE_NOTE = (f"Stage '{SHADING_AND_SHADOW}': the fused pipeline's one compiled call, which lights the hits "
+                    "and casts their shadow rays in one pass (the two are not timed apart); in its frames "
+                    "'shading' and 'shadow' hold only what ran outside that call, and what compares with it is "
+                    "another frame's 'shading' plus 'shadow'.")
+
+
 def _stages(run: Run) -> Built:
     stages = run.stage_names()
     names = [str(r["variant"]) for r in run.rows]
@@ -99,6 +106,8 @@ def _stages(run: Run) -> Built:
     caption = ("Median wall-clock time of each render stage, stacked per variant (ms); 'other' is the part of the "
                "frame that no stage timed, so the stages add up to the frame. Black tick and whisker: the median "
                "frame time and its 95% confidence interval.")
+    if SHADING_AND_SHADOW in stages:
+        caption += " " + FUSED_STAGE_NOTE
     if len(set(machines)) > 1:
         caption += (" One panel per machine that timed variants, each with its own time axis: times of "
                     "different machines are not comparable.")
@@ -324,6 +333,8 @@ def _notes(run: Run) -> list[str]:
             f"of it or {fmt(timing.get('budget_seconds', '?'))} s per variant are spent. 'First call' is the "
             "warm-up render, with one-time costs (kernel load, BVH build). '≈ same cost as': variants of the "
             "same group whose intervals overlap.")
+    if SHADING_AND_SHADOW in run.stage_names():
+        notes.append(FUSED_STAGE_NOTE)
     notes.append(_where_timed(run))
     late = [str(r["variant"]) for r in run.rows if not r["seconds_converged"]]
     if late:

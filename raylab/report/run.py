@@ -18,6 +18,7 @@ from raylab.output import json_float
 
 __all__ = [
     "ROW_KEYS",
+    "SHADING_AND_SHADOW",
     "TABLE_KEYS",
     "Run",
     "RunFormatError",
@@ -27,6 +28,7 @@ __all__ = [
     "level_text",
     "metric_label",
     "read_json",
+    "stage_seconds",
 ]
 
 #: Top-level keys of ``table.json`` the report needs (docs/results.md).
@@ -63,6 +65,24 @@ def fmt(value: Any) -> str:
     if isinstance(value, (list, tuple)):
         return ", ".join(map(str, value))
     return str(value)
+
+
+#: The stage of a fused frame's one compiled call, which lights its hits and casts their shadow
+#: rays (``raylab.render.timer.SHADING_AND_SHADOW``, the same name; docs/results.md): its two
+#: parts are not measured apart, so what compares with it is an unfused frame's ``shading`` plus
+#: its ``shadow``.
+SHADING_AND_SHADOW = "shading+shadow"
+
+
+def stage_seconds(row: dict, stage: str) -> float:
+    """A row's median seconds of ``stage`` (``seconds.<stage>``, NaN where it has none); for
+    :data:`SHADING_AND_SHADOW` the sum of the ``shading``, ``shadow`` and ``shading+shadow``
+    medians it has, the time every frame, fused or not, spends lighting and shadowing."""
+    if stage != SHADING_AND_SHADOW:
+        return json_float(row.get(f"seconds.{stage}", math.nan))
+    parts = [json_float(row[f"seconds.{s}"]) for s in ("shading", "shadow", SHADING_AND_SHADOW)
+             if f"seconds.{s}" in row]
+    return float(sum(parts)) if parts else math.nan
 
 
 def fmt_ms(seconds: Any) -> str:
