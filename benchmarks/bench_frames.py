@@ -5,7 +5,8 @@ Run: ``python benchmarks/bench_frames.py [--quick]`` — prints a table, writes
 ``results/bench_frames.json``. ``--quick`` renders only the 512x512 scenes.
 ``python benchmarks/bench_frames.py --write-baseline`` regenerates ``benchmarks/baseline.json``,
 the frame-to-ray-time ratio of a 128x128 frame that ``tests/test_perf_regression.py`` guards
-(regenerate it on purpose, after a change that is meant to move it, and review the diff).
+(regenerate it on purpose, after a change that is meant to move it, on an idle machine, since
+other processes only lower the ratio (benchmarks/README.md), and review the diff).
 
 Scenes: (a) ``benchmarks/scenes/direct.toml`` (20k-triangle sphere on a plane, point + spot light,
 shadows, Phong shading, OpenGL equation, 1 spp) at 512x512 and 1024x1024; (b)
@@ -189,10 +190,12 @@ def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     if "--write-baseline" in argv:
         ratios = sorted(tiny_ratio() for _ in range(5))
+        load = os.getloadavg()[0]  # other processes lower the ratio: write it on an idle machine
         BASELINE.write_text(json.dumps({"tiny_frame_to_ray_ratio": ratios[2], "runs": ratios,
-                                        "machine": {"cores": os.cpu_count(), "arch": platform.machine()}},
-                                       indent=2) + "\n")
-        print(f"wrote {BASELINE}: ratio {ratios[2]:.2f} (runs {', '.join(f'{r:.2f}' for r in ratios)})")
+                                        "machine": {"cores": os.cpu_count(), "arch": platform.machine()},
+                                        "load_average": load}, indent=2) + "\n")
+        print(f"wrote {BASELINE}: ratio {ratios[2]:.2f} (runs {', '.join(f'{r:.2f}' for r in ratios)}), "
+              f"load {load:.2f}")
         return 0
     quick = "--quick" in argv
     direct = load_scene(ROOT / "benchmarks/scenes/direct.toml")
