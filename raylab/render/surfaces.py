@@ -34,7 +34,8 @@ from raylab.numerics import JIT, check3, maximum_scalar, unit
 from raylab.render.geometry import transform_points
 from raylab.render.shadows import count_lit, shadow_source
 from raylab.scene.geometry import Sphere
-from raylab.shading.interpolation import NEWTON_ITERATIONS, exact_surface_points
+from raylab.shading.interpolation import (BISECTIONS, BRACKET_DOUBLINGS, NEWTON_ITERATIONS,
+                                          exact_surface_points)
 from raylab.trace import OFFSET_GAMMA, error_bound
 
 __all__ = [
@@ -486,7 +487,8 @@ def _sphere_slope(px, py, pz, dx, dy, dz):
 @njit(**JIT)
 def sphere_surface_points(p0, d, radius, iterations, out):
     """``shading.interpolation.exact_surface_points`` for a ``Sphere`` of ``radius`` (object space):
-    Newton on ``f = |p| − r`` along each unit ray, the mesh point kept where it does not converge.
+    Newton on ``f = |p| − r`` along each unit ray, bracketed and bisected where it does not converge
+    (:func:`_sphere_bracketed_root`), the mesh point kept where that finds no root either.
     The numpy statement's operations in its order, row by row (bit for bit; tested)."""
     check3(p0)
     check3(d)
@@ -505,7 +507,51 @@ def sphere_surface_points(p0, d, radius, iterations, out):
             t = t - (f / slope if abs(slope) > 1e-3 else 0.0)
         px, py, pz = x0 + t * dx, y0 + t * dy, z0 + t * dz
         f = abs(math.sqrt(px * px + py * py + pz * pz) - radius)
+        if not (f <= 1e-9 * scale and abs(t) <= 0.5 * scale):  # bracketed and bisected instead
+            t = _sphere_bracketed_root(x0, y0, z0, dx, dy, dz, radius, scale)
+            px, py, pz = x0 + t * dx, y0 + t * dy, z0 + t * dz
+            f = abs(math.sqrt(px * px + py * py + pz * pz) - radius)
         if f <= 1e-9 * scale and abs(t) <= 0.5 * scale:
             out[i, 0], out[i, 1], out[i, 2] = px, py, pz
         else:
             out[i, 0], out[i, 1], out[i, 2] = x0, y0, z0
+
+
+@njit(inline="always", **JIT)
+def _sign(x):
+    """``np.sign`` of one float: NaN for NaN."""
+    return 1.0 if x > 0.0 else (-1.0 if x < 0.0 else (0.0 if x == 0.0 else x))
+
+
+@njit(inline="always", **JIT)
+def _sphere_distance(x0, y0, z0, dx, dy, dz, t, radius):
+    px, py, pz = x0 + t * dx, y0 + t * dy, z0 + t * dz
+    return math.sqrt(px * px + py * py + pz * pz) - radius
+
+
+@njit(**JIT)
+def _sphere_bracketed_root(x0, y0, z0, dx, dy, dz, radius, scale):
+    """``shading.interpolation._bracketed_roots`` of one ray on a sphere, in its operations'
+    order: the far end at ``t = f(0)·2^k``, then the bisections; 0 where no sign change is found."""
+    f0 = math.sqrt(x0 * x0 + y0 * y0 + z0 * z0) - radius
+    s0 = _sign(f0)
+    far = 0.0
+    found = False
+    for k in range(BRACKET_DOUBLINGS):
+        trial = f0 * 2.0**k
+        if not (abs(trial) <= 0.5 * scale and f0 != 0.0):
+            break
+        if _sign(_sphere_distance(x0, y0, z0, dx, dy, dz, trial, radius)) != s0:
+            far = trial
+            found = True
+            break
+    if not found:
+        return 0.0
+    lo, hi = 0.0, far
+    for _ in range(BISECTIONS):
+        mid = 0.5 * (lo + hi)
+        if _sign(_sphere_distance(x0, y0, z0, dx, dy, dz, mid, radius)) == s0:
+            lo = mid
+        else:
+            hi = mid
+    return 0.5 * (lo + hi)

@@ -14,7 +14,7 @@ import numpy as np
 
 from raylab.numerics import dot, max_abs, norm
 
-__all__ = ["exact_surface_points", "phong_normals"]
+__all__ = ["BISECTIONS", "BRACKET_DOUBLINGS", "NEWTON_ITERATIONS", "exact_surface_points", "phong_normals"]
 
 
 def phong_normals(vertex_normals, tri, u, v, fallback):
