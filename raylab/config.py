@@ -637,8 +637,9 @@ def _check_extent(t: _Table, shape, world_from_object) -> None:
     lo, hi = shape.vertices.min(axis=0), shape.vertices.max(axis=0)
     corners = np.array([[(lo, hi)[(k >> axis) & 1][axis] for axis in range(3)] for k in range(8)])
     with np.errstate(over="ignore", invalid="ignore"):
-        extent = float(np.abs(corners @ world_from_object[:3, :3].T).max())  # a linear map's max is at a corner
-        reach = float(np.abs(corners @ world_from_object[:3, :3].T + world_from_object[:3, 3]).max())
+        linear = corners @ world_from_object[:3, :3].T  # a linear map's max is at a corner
+        extent = float(np.abs(linear).max())
+        reach = float(np.abs(linear + world_from_object[:3, 3]).max())
     if extent <= LENGTH_LIMIT and reach <= LENGTH_LIMIT:
         return
     why = f"puts the object's vertices {max(extent, reach):.3g} from the origin, beyond ±{LENGTH_LIMIT:g} " \

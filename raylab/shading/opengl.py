@@ -530,7 +530,7 @@ def opengl_lighting(
                                        diffuse_method)
         direct = diff + spec
         if visibility is not None:
-            v = np.asarray(visibility[i], dtype=dtype)[..., None]
+            v = visibility[i][..., None]  # converted to dtype above
             direct = term(np.broadcast_to(v, direct.shape), direct)
         with np.errstate(over="ignore"):
             rgb += amb + direct
