@@ -170,6 +170,14 @@ def clear_setup_cache() -> None:
         _setup_cache.clear()
 
 
+#: A frame's stability counters, zeroed in each band and wavelength view and added back
+#: (:meth:`Frame.add_counts`): transmitted rays stopped by max_depth (background instead),
+#: refraction events (Snell, Fresnel) that were TIR, Fresnel hits past the split depth (the weaker
+#: branch not cast), interface events the medium stack contradicts (transmission.continuations).
+_STABILITY_COUNTERS = ("depth_limit_fallbacks", "total_internal_reflections", "fresnel_branches_cut",
+                       "inconsistent_media")
+
+
 class Frame:
     """Everything one render needs, in world space, plus its counters."""
 
@@ -256,10 +264,7 @@ class Frame:
         self.lit_hits = [0] * len(self.lights)
         self.shadow_tested = [0] * len(self.lights)
         self.hits = 0
-        self.depth_limit_fallbacks = 0  # transmitted rays stopped by max_depth (background instead)
-        self.total_internal_reflections = 0  # refraction events (Snell, Fresnel) that were TIR
-        self.fresnel_branches_cut = 0  # Fresnel hits past the split depth: the weaker branch not cast
-        self.inconsistent_media = 0  # interface events the medium stack contradicts (transmission.continuations)
+        self._zero_stability_counters()
         self.ray_threads = None  # threads per ray batch (None: the tracer's)
         if fused.covers(self):  # once per frame
             self.execution = FUSED if fused.covers_shading(self) else FUSED_SUM
@@ -305,9 +310,8 @@ class Frame:
         band.timer = StageTimer()
         band.lit_hits = [0] * len(self.lights)
         band.shadow_tested = [0] * len(self.lights)
-        band.hits = band.depth_limit_fallbacks = band.total_internal_reflections = band.fresnel_branches_cut = 0
-        band.inconsistent_media = 0
-        band.spectral_samples = 0
+        band.hits = band.spectral_samples = 0
+        band._zero_stability_counters()
         band.ray_threads = ray_threads
         return band
 
@@ -318,10 +322,7 @@ class Frame:
         self.lit_hits = [a + b for a, b in zip(self.lit_hits, band.lit_hits)]
         self.shadow_tested = [a + b for a, b in zip(self.shadow_tested, band.shadow_tested)]
         self.hits += band.hits
-        self.depth_limit_fallbacks += band.depth_limit_fallbacks
-        self.total_internal_reflections += band.total_internal_reflections
-        self.fresnel_branches_cut += band.fresnel_branches_cut
-        self.inconsistent_media += band.inconsistent_media
+        self.add_counts(band)
         self.spectral_samples += band.spectral_samples
 
     def at_wavelength(self, k: int) -> "Frame":
@@ -334,16 +335,18 @@ class Frame:
         view.dispersive = np.zeros_like(self.dispersive)
         view.spectral_objects = np.zeros_like(self.spectral_objects)
         view.ray_log = self.spectral_rays
-        view.depth_limit_fallbacks = view.total_internal_reflections = view.fresnel_branches_cut = 0
-        view.inconsistent_media = 0
+        view._zero_stability_counters()
         return view
 
+    def _zero_stability_counters(self) -> None:
+        """This view's :data:`_STABILITY_COUNTERS` from 0."""
+        for name in _STABILITY_COUNTERS:
+            setattr(self, name, 0)
+
     def add_counts(self, view: "Frame") -> None:
-        """Add a wavelength view's stability counters into this frame."""
-        self.depth_limit_fallbacks += view.depth_limit_fallbacks
-        self.total_internal_reflections += view.total_internal_reflections
-        self.fresnel_branches_cut += view.fresnel_branches_cut
-        self.inconsistent_media += view.inconsistent_media
+        """Add a band's or wavelength view's :data:`_STABILITY_COUNTERS` into this frame."""
+        for name in _STABILITY_COUNTERS:
+            setattr(self, name, getattr(self, name) + getattr(view, name))
 
     def viewer(self, points, directions=None):
         """Unit ``wo`` at ``points``: toward the ray origin (local viewer) or ``(0,0,1)``-eye."""

@@ -358,15 +358,11 @@ def _shade_object(frame, obj, side, hits, directions, sel, out, view=None):
     local_viewer = frame.scene.light_model.local_viewer
     # shadow rays leave from ``source`` (points, geometric normals, error bounds) at rows ``rows``
     source, rows = shadow_source(frame, hits, directions, sel)
-    if obj.shading == "phong":
-        normals = frame.tracer.shading_normals(hits, sel)
+    if obj.shading == "phong" or (obj.shading == "exact" and obj.exact_primitive):
+        # phong: the interpolated vertex normal; traced as the true sphere: the hit is on it, its normal exact
+        normals = frame.tracer.shading_normals(hits, sel) if obj.shading == "phong" else hits.ng[sel]
         base, direct, lit = frame.execution.lighting(
             frame, obj, side, hits.position, normals,
-            (directions if view is None else view) if local_viewer else frame.backward, rows=sel,
-            normal_sign=sign, wo_from_rays=local_viewer)
-    elif obj.shading == "exact" and obj.exact_primitive:  # traced as the true sphere: the hit is on it
-        base, direct, lit = frame.execution.lighting(
-            frame, obj, side, hits.position, hits.ng[sel],
             (directions if view is None else view) if local_viewer else frame.backward, rows=sel,
             normal_sign=sign, wo_from_rays=local_viewer)
     elif obj.shading == "exact":  # on the true primitive: the mesh hit moved along the ray, its normal
