@@ -108,8 +108,9 @@ def fit_to_ggx(name, roughness, *, ior=1.5, extinction=0.0) -> LobeFit:
     def best(log_n):
         f = _lobe(name, wi, wo, float(np.exp(log_n)), ior=ior, extinction=extinction)
         ff = float(np.dot(weight, f * f))
-        k = float(np.dot(weight, f * g)) / ff if ff > 0 else 0.0
-        residual = max(gg - k * float(np.dot(weight, f * g)), 0.0)  # ‖g − k f‖² at the optimal k
+        fg = float(np.dot(weight, f * g))
+        k = fg / ff if ff > 0 else 0.0
+        residual = max(gg - k * fg, 0.0)  # ‖g − k f‖² at the optimal k
         return np.sqrt(residual / gg), k
 
     lo, hi = np.log(EXPONENT_RANGE[0]), np.log(EXPONENT_RANGE[1])

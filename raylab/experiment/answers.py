@@ -347,7 +347,8 @@ def energy(table: dict[str, Any]) -> str:
     for m in physical:
         parts.append(f"{models[m]} (F = 1) loses only what single scattering misses: {normal[m].min():.3g} to "
                      f"{normal[m].max():.3g} at normal view")
-    n_rec = float(_entry(table, "reciprocity")["exponent"]) if _entry(table, "reciprocity") else 10.0
+    reciprocity = _entry(table, "reciprocity")
+    n_rec = float(reciprocity["exponent"]) if reciprocity else 10.0
     reciprocal = [name for name in models
                   if np.nanmax(np.abs(np.log2(reciprocity_map(name, [0, 30, 60, 80], n_rec, **GGX_FURNACE)))) < 1e-9]
     text = (f"Over {lo}..{exponents[-1]:g} and view angles 0-{angles[-1]:g} deg: " + "; ".join(parts)

@@ -62,7 +62,7 @@ def _marker_valid(run_dir: Path, variant: Variant, config_sha: str) -> dict[str,
     if not isinstance(files, dict) or not all(isinstance(f, str) and (run_dir / f).is_file() for f in files.values()):
         return None
     sizes = marker.get("sizes", {})  # markers written since issue 16 record each file's size
-    if not isinstance(sizes, dict) or any((run_dir / f).stat().st_size != sizes.get(kind, (run_dir / f).stat().st_size)
+    if not isinstance(sizes, dict) or any(kind in sizes and (run_dir / f).stat().st_size != sizes[kind]
                                           for kind, f in files.items()):
         return None
     if not all(file_intact(run_dir / f) for f in files.values()):

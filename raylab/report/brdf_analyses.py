@@ -20,10 +20,6 @@ __all__ = ["albedo_analysis", "ggx_fit_analysis", "lobes_analysis", "reciprocity
 GGX_FURNACE = PERFECT_CONDUCTOR
 
 
-def _analysis(fig, caption, data):
-    return fig, caption, data
-
-
 def _colour(i):
     return F.GROUP_COLOURS[i % len(F.GROUP_COLOURS)]
 
@@ -58,8 +54,8 @@ def albedo_analysis(run, entry: dict[str, Any]):
                "lobes, which have no normalisation. Above the dotted line a model creates energy. Quadrature "
                "within 6e-4 of a finer one up to 80 degrees (GGX at α = 0.045: 0.02 at 87). Largest "
                "albedo of each over the panels: " + "; ".join(parts) + ".")
-    return _analysis(fig, caption, {"models": models, "exponents": exponents, "angles_deg": angles,
-                                    "albedo": table.albedo})
+    return fig, caption, {"models": models, "exponents": exponents, "angles_deg": angles,
+                          "albedo": table.albedo}
 
 
 def lobes_analysis(run, entry: dict[str, Any]):
@@ -92,8 +88,8 @@ def lobes_analysis(run, entry: dict[str, Any]):
                f"incidence, the light at {np.degrees(light):g} degrees on the left, exponent {n:g} (GGX: α = √(2/(n+2)), "
                "F = 1), on one radial scale. View angle of the peak: "
                + ", ".join(f"{name} {p:.1f} deg" for name, p in zip(models, peaks)) + ".")
-    return _analysis(fig, caption, {"models": models, "theta_deg": np.degrees(theta), "lobes": lobes,
-                                    "peak_deg": peaks})
+    return fig, caption, {"models": models, "theta_deg": np.degrees(theta), "lobes": lobes,
+                          "peak_deg": peaks}
 
 
 def reciprocity_analysis(run, entry: dict[str, Any]):
@@ -147,8 +143,8 @@ def reciprocity_analysis(run, entry: dict[str, Any]):
                "0 where f(ωi, ωo) = f(ωo, ωi)), and every model's largest |log2 ratio| (dotted: 1e-9). "
                + ", ".join(f"{name} {w:.3g}" for name, w in zip(models, worst))
                + ". OpenGL's lobes read as BRDFs are off by cos θ_o / cos θ_i exactly.")
-    return _analysis(fig, caption, {"models": models, "angles_deg": angles, "log2_ratio": maps,
-                                    "worst_log2": worst})
+    return fig, caption, {"models": models, "angles_deg": angles, "log2_ratio": maps,
+                          "worst_log2": worst}
 
 
 def ggx_fit_analysis(run, entry: dict[str, Any]):
@@ -192,4 +188,4 @@ def ggx_fit_analysis(run, entry: dict[str, Any]):
             "error": [[f.error for f in row] for row in fits],
             "mapped_error": [[f.mapped_error for f in row] for row in fits],
             "error_by_view": [[f.error_by_view for f in row] for row in fits]}
-    return _analysis(fig, caption, data)
+    return fig, caption, data
